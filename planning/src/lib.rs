@@ -1,0 +1,1 @@
+//! Planning: differential IK as a QP, trajectories, grasp and insertion planners, trajectory validation.

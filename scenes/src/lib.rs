@@ -1,0 +1,1 @@
+//! Objects (procedural CAD meshes), scene files (TOML) and their loading.

@@ -1,0 +1,5 @@
+//! `dsr`: the SegICP-DSR command line.
+
+fn main() {
+    println!("dsr");
+}
