@@ -158,7 +158,14 @@ mod tests {
 
     fn kinect_ir() -> CameraModel {
         CameraModel {
-            intrinsics: Intrinsics { width: 640, height: 480, fx: 582.93, fy: 582.27, cx: 316.09, cy: 244.28 },
+            intrinsics: Intrinsics {
+                width: 640,
+                height: 480,
+                fx: 582.93,
+                fy: 582.27,
+                cx: 316.09,
+                cy: 244.28,
+            },
             distortion: Distortion { k1: -0.12, k2: 0.25, p1: 0.0015, p2: -0.001, k3: -0.05 },
         }
     }

@@ -1,5 +1,19 @@
 //! Hardware as data and math: URDF robot models, kinematics, camera models, the Kinect1 rig and its frames.
+//!
+//! - [`KinematicTree`]: links, joints and geometry loaded from URDF ([`urdf`]), forward kinematics and
+//!   geometric Jacobians ([`kinematics`]).
+//! - [`models`]: the embedded iiwa14, Robotiq 2F-85 and torso/pan-tilt head, and the assembled [`SystemModel`].
+//! - [`camera`]: pinhole + Brown-Conrady cameras.
 
 pub mod camera;
+pub mod error;
+pub mod kinematics;
+pub mod models;
+pub mod urdf;
 
 pub use camera::{CameraModel, Distortion, Intrinsics};
+pub use error::RobotError;
+pub use kinematics::{
+    Inertial, Joint, JointKind, JointLimits, KinematicTree, Link, LinkGeometry, LinkId, Mimic, Shape,
+};
+pub use models::SystemModel;
