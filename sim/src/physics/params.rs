@@ -1,0 +1,79 @@
+//! Physical and numerical parameters of the rapier world and its controllers.
+
+use serde::{Deserialize, Serialize};
+
+/// Parameters of one physics world. Defaults: 1 kHz, contact tolerances at the 0.1 mm level, a stiff joint
+/// servo like a position-controlled iiwa, a 2F-85 closing at 50 mm/s with 60 N grip.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhysicsParams {
+    /// Step (and control) period (s).
+    pub dt: f64,
+    /// Gravity along world z (m/s²).
+    pub gravity_z: f64,
+    /// Solver iterations per step.
+    pub solver_iterations: usize,
+    /// Penetration the solver leaves uncorrected (m); small so millimetre clearances stay real.
+    pub allowed_penetration_m: f64,
+    /// Distance at which contacts are predicted before touching (m).
+    pub contact_prediction_m: f64,
+    /// Joint servo bandwidth (Hz): the stiffness of the arm's joint PD (per unit joint inertia).
+    pub arm_servo_hz: f64,
+    /// Joint servo damping ratio.
+    pub arm_damping_ratio: f64,
+    /// Reflected rotor inertia added to each arm joint (kg·m²), as on a geared industrial arm.
+    pub arm_armature: f64,
+    /// Exact gravity compensation of the arm links (the controller knows the link masses); payloads are not
+    /// compensated.
+    pub gravity_compensation: bool,
+    /// Squeeze force of each finger pad on a grasped object (N); the 2F-85 gives 20..235 N.
+    pub grip_force_n: f64,
+    /// Finger speed (m/s, each finger); the 2F-85 gives 0.02..0.15 m/s.
+    pub finger_speed_mps: f64,
+    /// Friction coefficient of the finger pads (silicone-like, 0.7..1.0).
+    pub pad_friction: f64,
+    /// Friction coefficient of the other robot surfaces.
+    pub robot_friction: f64,
+    /// Friction of the floor.
+    pub floor_friction: f64,
+}
+
+impl Default for PhysicsParams {
+    fn default() -> Self {
+        Self {
+            dt: 1e-3,
+            gravity_z: -9.81,
+            solver_iterations: 4,
+            allowed_penetration_m: 1e-4,
+            contact_prediction_m: 1e-3,
+            arm_servo_hz: 25.0,
+            arm_damping_ratio: 1.0,
+            arm_armature: 0.05,
+            gravity_compensation: true,
+            grip_force_n: 60.0,
+            finger_speed_mps: 0.05,
+            pad_friction: 0.9,
+            robot_friction: 0.5,
+            floor_friction: 0.8,
+        }
+    }
+}
+
+impl PhysicsParams {
+    /// Checks ranges; the message names the field.
+    pub fn validate(&self) -> Result<(), super::PhysicsError> {
+        let bad = |field: &str, v: f64| super::PhysicsError::Plan { message: format!("params.{field} = {v}") };
+        if !(self.dt > 0.0 && self.dt <= 0.01) {
+            return Err(bad("dt", self.dt));
+        }
+        if !(self.grip_force_n > 0.0 && self.grip_force_n <= 235.0) {
+            return Err(bad("grip_force_n (2F-85: up to 235 N)", self.grip_force_n));
+        }
+        if !(self.finger_speed_mps >= 0.02 && self.finger_speed_mps <= 0.15) {
+            return Err(bad("finger_speed_mps (2F-85: 0.02..0.15)", self.finger_speed_mps));
+        }
+        if self.solver_iterations == 0 {
+            return Err(bad("solver_iterations", 0.0));
+        }
+        Ok(())
+    }
+}
