@@ -1,4 +1,16 @@
 //! Triangle meshes in metres, in the object's own frame.
+//!
+//! The data type lives here; geometry queries, checks and file formats are in the `mesh/` submodules.
+
+mod io;
+mod normals;
+mod raycast;
+mod sampling;
+mod topology;
+mod volume;
+
+pub use io::{MeshError, PlyFormat};
+pub use raycast::RayHit;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -74,5 +86,18 @@ impl TriMesh {
                 0.5 * (b - a).cross(&(c - a)).norm()
             })
             .sum()
+    }
+
+    /// The same surface with every triangle's winding reversed (normals flipped).
+    pub fn flipped(&self) -> TriMesh {
+        TriMesh {
+            vertices: self.vertices.clone(),
+            triangles: self.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect(),
+        }
+    }
+
+    /// Number of vertices.
+    pub fn num_vertices(&self) -> usize {
+        self.vertices.len()
     }
 }
