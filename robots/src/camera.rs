@@ -9,21 +9,32 @@ use serde::{Deserialize, Serialize};
 /// Pinhole intrinsics of an image of `width` x `height` pixels; focal lengths and principal point in pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {
+    /// Image width (px).
     pub width: u32,
+    /// Image height (px).
     pub height: u32,
+    /// Focal length along x (px).
     pub fx: f64,
+    /// Focal length along y (px).
     pub fy: f64,
+    /// Principal point x (px, pixel centres at integers).
     pub cx: f64,
+    /// Principal point y (px).
     pub cy: f64,
 }
 
 /// Brown-Conrady distortion coefficients (radial k1, k2, k3; tangential p1, p2), OpenCV's ordering and signs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Distortion {
+    /// Radial r² coefficient.
     pub k1: f64,
+    /// Radial r⁴ coefficient.
     pub k2: f64,
+    /// Tangential coefficient p1.
     pub p1: f64,
+    /// Tangential coefficient p2.
     pub p2: f64,
+    /// Radial r⁶ coefficient (optional, 0 by default).
     #[serde(default)]
     pub k3: f64,
 }
@@ -88,7 +99,9 @@ impl Distortion {
 /// A camera: intrinsics plus distortion.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CameraModel {
+    /// Pinhole intrinsics.
     pub intrinsics: Intrinsics,
+    /// Lens distortion.
     pub distortion: Distortion,
 }
 
