@@ -1,1 +1,10 @@
 //! Planning: differential IK as a QP, trajectories, grasp and insertion planners, trajectory validation.
+#![warn(missing_docs)]
+// Numeric kernels index several parallel arrays with one loop counter; iterator chains would obscure them.
+#![allow(clippy::needless_range_loop)]
+
+pub mod diffik;
+pub mod error;
+pub mod kinematics;
+
+pub use error::PlanningError;

@@ -1,0 +1,2 @@
+//! Criterion benchmarks of the differential-IK step and full IK (filled in below).
+fn main() {}
