@@ -144,19 +144,27 @@ fn rot(axis: nalgebra::Unit<Vector3<f64>>, angle: f64) -> Isometry3<f64> {
 /// One random clutter object, uniformly over [`CLUTTER_KINDS`], with sizes in realistic ranges (boxes 4–15 cm,
 /// cans 2–5 cm radius, tools 15–33 cm). Deterministic for a given generator state.
 pub fn random_clutter(rng: &mut impl Rng) -> ObjectKind {
-    match rng.random_range(0..CLUTTER_KINDS.len()) {
-        0 => ObjectKind::Box {
+    let name = CLUTTER_KINDS[rng.random_range(0..CLUTTER_KINDS.len())];
+    random_clutter_of(name, rng).unwrap_or(ObjectKind::Box { size: [0.1; 3] })
+}
+
+/// A clutter object of the kind `name` (one of [`CLUTTER_KINDS`]) with random parameters; `None` for any
+/// other name.
+pub fn random_clutter_of(name: &str, rng: &mut impl Rng) -> Option<ObjectKind> {
+    Some(match name {
+        "box" => ObjectKind::Box {
             size: [rng.random_range(0.04..0.15), rng.random_range(0.04..0.15), rng.random_range(0.03..0.12)],
         },
-        1 => ObjectKind::Cylinder {
+        "cylinder" => ObjectKind::Cylinder {
             radius: rng.random_range(0.02..0.05),
             height: rng.random_range(0.05..0.16),
         },
-        2 => ObjectKind::Wrench { length: rng.random_range(0.15..0.25) },
-        3 => ObjectKind::Screwdriver { length: rng.random_range(0.15..0.25) },
-        4 => ObjectKind::Hammer { length: rng.random_range(0.25..0.33) },
-        _ => ObjectKind::Rag { size: rng.random_range(0.08..0.16), seed: rng.random() },
-    }
+        "wrench" => ObjectKind::Wrench { length: rng.random_range(0.15..0.25) },
+        "screwdriver" => ObjectKind::Screwdriver { length: rng.random_range(0.15..0.25) },
+        "hammer" => ObjectKind::Hammer { length: rng.random_range(0.25..0.33) },
+        "rag" => ObjectKind::Rag { size: rng.random_range(0.08..0.16), seed: rng.random() },
+        _ => return None,
+    })
 }
 
 /// A random muted colour for clutter (linear RGB in 0..1), so clutter does not all look alike.
