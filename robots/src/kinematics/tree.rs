@@ -192,9 +192,9 @@ pub struct KinematicTree {
 }
 
 impl KinematicTree {
-    /// Builds a tree from parts. Links must be ordered parents-first with the root at index 0, joints must
-    /// reference valid links, and `actuated` must list, in q order, the joints with `q_index` set. The URDF
-    /// loader is the usual way in; this is for code that assembles trees itself.
+    /// Builds a tree from validated parts: links ordered parents-first with the root at index 0, joints
+    /// referencing valid links, `q_index` numbering the actuated joints 0..n. Used by the URDF loader and
+    /// by [`KinematicTree::attach`].
     pub(crate) fn from_parts(name: String, links: Vec<Link>, joints: Vec<Joint>) -> Self {
         let mut actuated: Vec<(usize, usize)> =
             joints.iter().enumerate().filter_map(|(j, joint)| joint.q_index.map(|i| (i, j))).collect();
