@@ -1,1 +1,10 @@
 //! Perception: calibration, segmentation, dense semantic fusion, cropping, ray-cast candidates, ICP, pose selection.
+
+pub mod calibration;
+pub mod candidates;
+pub mod cloud;
+pub mod icp;
+pub mod registration;
+
+#[cfg(test)]
+mod test_shapes;

@@ -1,0 +1,125 @@
+//! ICP parameters and results.
+
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+
+/// The error ICP minimises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum IcpMethod {
+    /// Sum of squared point distances; closed-form weighted Kabsch step each iteration.
+    PointToPoint,
+    /// Sum of squared distances to the target point's tangent plane; one 6x6 Gauss-Newton step each iteration
+    /// (needs target normals). Converges in far fewer iterations on smooth surfaces.
+    PointToPlane,
+}
+
+/// Robust weighting of a correspondence by its residual `r` (metres; point-to-plane: distance to the plane,
+/// point-to-point: distance between the points).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum RobustKernel {
+    /// Weight 1 (plain least squares).
+    None,
+    /// Huber: weight 1 for |r| <= k_m, k_m / |r| beyond.
+    Huber {
+        /// Threshold, metres.
+        k_m: f64,
+    },
+    /// Tukey biweight: (1 - (r/c_m)²)² for |r| < c_m, 0 beyond.
+    Tukey {
+        /// Cut-off, metres.
+        c_m: f64,
+    },
+}
+
+impl RobustKernel {
+    /// The weight of a residual of `r` metres.
+    #[inline]
+    pub fn weight(&self, r: f64) -> f64 {
+        match *self {
+            RobustKernel::None => 1.0,
+            RobustKernel::Huber { k_m } => {
+                let a = r.abs();
+                if a <= k_m {
+                    1.0
+                } else {
+                    k_m / a
+                }
+            }
+            RobustKernel::Tukey { c_m } => {
+                let t = r / c_m;
+                if t.abs() >= 1.0 {
+                    0.0
+                } else {
+                    let u = 1.0 - t * t;
+                    u * u
+                }
+            }
+        }
+    }
+}
+
+/// Parameters of one ICP run.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IcpParams {
+    /// Error minimised.
+    pub method: IcpMethod,
+    /// A source point and its nearest target point form a correspondence only when they are at most this far
+    /// apart (metres, Euclidean, at the current pose).
+    pub max_correspondence_m: f64,
+    /// Upper bound on iterations (each: one nearest-neighbour pass and one pose update).
+    pub max_iterations: usize,
+    /// Stop when both the inlier fraction and the inlier RMSE change by less than this fraction of their value
+    /// between consecutive iterations (Open3D's `relative_fitness` / `relative_rmse`, as one number).
+    pub min_relative_change: f64,
+    /// Also stop when the pose update moves less than this (metres, translation at the source centroid).
+    pub min_step_m: f64,
+    /// ... and rotates less than this (radians).
+    pub min_step_rad: f64,
+    /// Each iteration drops this fraction (0..1) of the correspondences with the largest distances before the
+    /// update (trimmed ICP). 0 keeps all.
+    pub trim_fraction: f64,
+    /// Robust weights on the residuals.
+    pub robust: RobustKernel,
+}
+
+impl Default for IcpParams {
+    /// Point-to-plane, 2 cm gate, 30 iterations, 1e-6 relative change, 1 µm / 1 µrad steps, no trimming, Huber at
+    /// 5 mm.
+    fn default() -> Self {
+        Self {
+            method: IcpMethod::PointToPlane,
+            max_correspondence_m: 0.02,
+            max_iterations: 30,
+            min_relative_change: 1e-6,
+            min_step_m: 1e-6,
+            min_step_rad: 1e-6,
+            trim_fraction: 0.0,
+            robust: RobustKernel::Huber { k_m: 0.005 },
+        }
+    }
+}
+
+impl IcpParams {
+    /// Same parameters with another correspondence gate.
+    pub fn with_max_correspondence(mut self, m: f64) -> Self {
+        self.max_correspondence_m = m;
+        self
+    }
+}
+
+/// Result of an ICP run. All metrics are evaluated at the returned pose, over the source points.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IcpResult {
+    /// Pose of the source frame in the target frame: `p_target = t_target_source * p_source`.
+    pub t_target_source: Isometry3<f64>,
+    /// Fraction of source points whose nearest target point lies within `max_correspondence_m` (0..1).
+    pub inlier_fraction: f64,
+    /// Number of such source points.
+    pub inliers: usize,
+    /// RMS of the point-to-point distances of those inliers, metres.
+    pub inlier_rmse_m: f64,
+    /// Iterations run (pose updates made).
+    pub iterations: usize,
+    /// True when a stopping test fired before `max_iterations`.
+    pub converged: bool,
+}

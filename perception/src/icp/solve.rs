@@ -1,0 +1,407 @@
+//! The ICP loop.
+
+use super::{IcpError, IcpMethod, IcpParams, IcpResult, IcpTarget};
+use nalgebra::{
+    Isometry3, Matrix3, Matrix6, Point3, Rotation3, SymmetricEigen, Translation3, UnitQuaternion, Vector3,
+    Vector6,
+};
+use rayon::prelude::*;
+
+/// Below this many source points a pass runs on one thread (splitting costs more than it saves).
+const PAR_MIN: usize = 2048;
+
+/// Inlier statistics of a pose, over the source points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Evaluation {
+    /// Source points whose nearest target point is within the gate.
+    pub inliers: usize,
+    /// `inliers` / number of source points.
+    pub inlier_fraction: f64,
+    /// RMS point-to-point distance of the inliers, metres (0 when there are none).
+    pub inlier_rmse_m: f64,
+}
+
+/// Nearest target point of every source point at `t_target_source`: `(target index, squared distance)`,
+/// or `None` beyond the gate.
+fn correspond(
+    source: &[Point3<f64>],
+    target: &IcpTarget,
+    t_target_source: &Isometry3<f64>,
+    max_d2: f64,
+) -> Vec<Option<(u32, f64)>> {
+    let one = |s: &Point3<f64>| {
+        let p = t_target_source * s;
+        let (j, d2) = target.nearest(&p);
+        (d2 <= max_d2).then_some((j as u32, d2))
+    };
+    if source.len() >= PAR_MIN {
+        source.par_iter().with_min_len(PAR_MIN / 2).map(one).collect()
+    } else {
+        source.iter().map(one).collect()
+    }
+}
+
+fn stats(pairs: &[Option<(u32, f64)>]) -> Evaluation {
+    let (mut n, mut s) = (0usize, 0.0);
+    for (_, d2) in pairs.iter().flatten() {
+        n += 1;
+        s += d2;
+    }
+    Evaluation {
+        inliers: n,
+        inlier_fraction: if pairs.is_empty() { 0.0 } else { n as f64 / pairs.len() as f64 },
+        inlier_rmse_m: if n > 0 { (s / n as f64).sqrt() } else { 0.0 },
+    }
+}
+
+/// Inlier statistics of `source` (moved by `t_target_source`) against `target` with a gate of
+/// `max_correspondence_m` metres.
+pub fn evaluate(
+    source: &[Point3<f64>],
+    target: &IcpTarget,
+    t_target_source: &Isometry3<f64>,
+    max_correspondence_m: f64,
+) -> Evaluation {
+    stats(&correspond(source, target, t_target_source, max_correspondence_m * max_correspondence_m))
+}
+
+fn check(source: &[Point3<f64>], target: &IcpTarget, params: &IcpParams) -> Result<(), IcpError> {
+    if source.is_empty() {
+        return Err(IcpError::EmptySource);
+    }
+    if let Some(i) = source.iter().position(|p| !p.coords.iter().all(|c| c.is_finite())) {
+        return Err(IcpError::NonFinite { which: "source", index: i });
+    }
+    if params.method == IcpMethod::PointToPlane && target.normals().is_none() {
+        return Err(IcpError::MissingNormals);
+    }
+    let bad = |name, value: f64, why| Err(IcpError::InvalidParameter { name, value, why });
+    if !(params.max_correspondence_m > 0.0 && params.max_correspondence_m.is_finite()) {
+        return bad("max_correspondence_m", params.max_correspondence_m, "must be positive and finite");
+    }
+    if !(0.0..1.0).contains(&params.trim_fraction) {
+        return bad("trim_fraction", params.trim_fraction, "must be in [0, 1)");
+    }
+    Ok(())
+}
+
+/// Sums for one Gauss-Newton or Kabsch step.
+#[derive(Clone)]
+struct Sums {
+    h: Matrix6<f64>,
+    g: Vector6<f64>,
+    w: f64,
+    p: Vector3<f64>,
+    q: Vector3<f64>,
+    pq: Matrix3<f64>,
+    n: usize,
+}
+
+impl Sums {
+    fn zero() -> Self {
+        Self {
+            h: Matrix6::zeros(),
+            g: Vector6::zeros(),
+            w: 0.0,
+            p: Vector3::zeros(),
+            q: Vector3::zeros(),
+            pq: Matrix3::zeros(),
+            n: 0,
+        }
+    }
+    fn add(mut self, o: Sums) -> Sums {
+        self.h += o.h;
+        self.g += o.g;
+        self.w += o.w;
+        self.p += o.p;
+        self.q += o.q;
+        self.pq += o.pq;
+        self.n += o.n;
+        self
+    }
+}
+
+/// Runs ICP from `init_t_target_source`, moving `source` onto `target`.
+pub fn icp(
+    source: &[Point3<f64>],
+    target: &IcpTarget,
+    init_t_target_source: &Isometry3<f64>,
+    params: &IcpParams,
+) -> Result<IcpResult, IcpError> {
+    check(source, target, params)?;
+    let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
+    let centroid_source =
+        Point3::from(source.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / source.len() as f64);
+    let mut t = *init_t_target_source;
+    let mut prev: Option<Evaluation> = None;
+    let mut iterations = 0;
+    let mut converged = false;
+    let normals = target.normals();
+    while iterations < params.max_iterations {
+        let mut pairs = correspond(source, target, &t, max_d2);
+        let ev = stats(&pairs);
+        if let Some(pe) = prev {
+            let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-12);
+            if rel(ev.inlier_fraction, pe.inlier_fraction) < params.min_relative_change
+                && rel(ev.inlier_rmse_m, pe.inlier_rmse_m) < params.min_relative_change
+            {
+                converged = true;
+                break;
+            }
+        }
+        prev = Some(ev);
+        let needed = if params.method == IcpMethod::PointToPlane { 6 } else { 3 };
+        if ev.inliers < needed {
+            break;
+        }
+        if params.trim_fraction > 0.0 {
+            let mut d2: Vec<f64> = pairs.iter().flatten().map(|&(_, d)| d).collect();
+            let keep = ((1.0 - params.trim_fraction) * d2.len() as f64).ceil() as usize;
+            let keep = keep.clamp(needed, d2.len());
+            let (_, &mut limit, _) = d2.select_nth_unstable_by(keep - 1, |a, b| a.total_cmp(b));
+            for p in pairs.iter_mut() {
+                if matches!(p, Some((_, d)) if *d > limit) {
+                    *p = None;
+                }
+            }
+        }
+        // Linearise about the moved source centroid, for conditioning.
+        let c = t * centroid_source;
+        let robust = params.robust;
+        let tgt = target.points();
+        let term = |(i, pair): (usize, &Option<(u32, f64)>)| {
+            let mut s = Sums::zero();
+            let Some((j, d2)) = *pair else { return s };
+            let p = t * source[i];
+            let q = tgt[j as usize];
+            match params.method {
+                IcpMethod::PointToPlane => {
+                    let n = normals.map(|n| n[j as usize]).unwrap_or_else(Vector3::z);
+                    let r = n.dot(&(p - q));
+                    let w = robust.weight(r);
+                    let a = (p - c).cross(&n);
+                    let jac = Vector6::new(a.x, a.y, a.z, n.x, n.y, n.z);
+                    s.h = jac * jac.transpose() * w;
+                    s.g = jac * (w * r);
+                }
+                IcpMethod::PointToPoint => {
+                    let w = robust.weight(d2.sqrt());
+                    let (pc, qc) = (p - c, q - c);
+                    s.w = w;
+                    s.p = pc * w;
+                    s.q = qc * w;
+                    s.pq = pc * qc.transpose() * w;
+                }
+            }
+            s.n = 1;
+            s
+        };
+        let sums = if source.len() >= PAR_MIN {
+            pairs
+                .par_iter()
+                .enumerate()
+                .with_min_len(PAR_MIN / 2)
+                .fold(Sums::zero, |a, x| a.add(term(x)))
+                .reduce(Sums::zero, Sums::add)
+        } else {
+            pairs.iter().enumerate().fold(Sums::zero(), |a, x| a.add(term(x)))
+        };
+        let step = match params.method {
+            IcpMethod::PointToPlane => gauss_newton_step(&sums, &c),
+            IcpMethod::PointToPoint => kabsch_step(&sums, &c),
+        };
+        let Some((inc, rot, trans)) = step else { break };
+        t = inc * t;
+        iterations += 1;
+        if rot < params.min_step_rad && trans < params.min_step_m {
+            converged = true;
+            break;
+        }
+    }
+    let ev = evaluate(source, target, &t, params.max_correspondence_m);
+    Ok(IcpResult {
+        t_target_source: t,
+        inlier_fraction: ev.inlier_fraction,
+        inliers: ev.inliers,
+        inlier_rmse_m: ev.inlier_rmse_m,
+        iterations,
+        converged,
+    })
+}
+
+/// Solves H x = -g, dropping directions the data do not constrain (e.g. rotation about a symmetry axis).
+/// Returns the increment (a pose in the target frame), its rotation angle and its translation at `c`.
+fn gauss_newton_step(s: &Sums, c: &Point3<f64>) -> Option<(Isometry3<f64>, f64, f64)> {
+    let eig = SymmetricEigen::new(s.h);
+    let lmax = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
+    if lmax <= 0.0 || !lmax.is_finite() {
+        return None;
+    }
+    let mut x = Vector6::zeros();
+    for k in 0..6 {
+        let l = eig.eigenvalues[k];
+        if l > 1e-9 * lmax {
+            let u = eig.eigenvectors.column(k);
+            x -= u * (u.dot(&s.g) / l);
+        }
+    }
+    let omega = Vector3::new(x[0], x[1], x[2]);
+    let v = Vector3::new(x[3], x[4], x[5]);
+    let r = UnitQuaternion::from_scaled_axis(omega);
+    // p' = R (p - c) + c + v
+    let inc = Translation3::from(c.coords + v) * r * Translation3::from(-c.coords);
+    Some((inc, omega.norm(), v.norm()))
+}
+
+/// Weighted Kabsch on sums taken about `c`.
+fn kabsch_step(s: &Sums, c: &Point3<f64>) -> Option<(Isometry3<f64>, f64, f64)> {
+    if s.w <= 0.0 {
+        return None;
+    }
+    let pm = s.p / s.w;
+    let qm = s.q / s.w;
+    let cov = s.pq - pm * qm.transpose() * s.w;
+    let svd = cov.svd(true, true);
+    let (u, vt) = (svd.u?, svd.v_t?);
+    let v = vt.transpose();
+    let d = (v * u.transpose()).determinant().signum();
+    let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
+    let rot = Rotation3::from_matrix_unchecked(r);
+    // In coordinates about c: q = R p + tc; tc = qm - R pm. Back to absolute: q = R (p - c) + c + tc.
+    let tc = qm - r * pm;
+    let q = UnitQuaternion::from_rotation_matrix(&rot);
+    let inc = Translation3::from(c.coords + tc) * q * Translation3::from(-c.coords);
+    Some((inc, q.angle(), (inc * *c - *c).norm()))
+}
+
+/// Runs ICP stages one after another (e.g. a shrinking correspondence gate); each starts where the last ended.
+/// The result's `iterations` is the total; `converged` is the last stage's.
+pub fn icp_schedule(
+    source: &[Point3<f64>],
+    target: &IcpTarget,
+    init_t_target_source: &Isometry3<f64>,
+    stages: &[IcpParams],
+) -> Result<IcpResult, IcpError> {
+    let mut t = *init_t_target_source;
+    let mut total = 0;
+    let mut last = None;
+    for p in stages {
+        let r = icp(source, target, &t, p)?;
+        t = r.t_target_source;
+        total += r.iterations;
+        last = Some(r);
+    }
+    let mut r = last.ok_or(IcpError::InvalidParameter {
+        name: "stages",
+        value: 0.0,
+        why: "need at least one stage",
+    })?;
+    r.iterations = total;
+    Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::candidates::{sample_surface, PreparedMesh};
+    use crate::icp::RobustKernel;
+    use crate::test_shapes::part_mesh;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Distribution, Normal};
+
+    fn setup(noise: f64) -> (Vec<Point3<f64>>, IcpTarget, Isometry3<f64>) {
+        let mesh = PreparedMesh::new("part", &part_mesh()).unwrap();
+        let (mp, mn) = sample_surface(&mesh, 20000, 1);
+        let target = IcpTarget::new(mp, Some(mn)).unwrap();
+        let (sp, _) = sample_surface(&mesh, 8000, 2);
+        // Source = an independent sample moved by the inverse of the pose ICP should find.
+        let t_target_source =
+            Isometry3::new(Vector3::new(0.012, -0.008, 0.01), Vector3::new(0.03, -0.05, 0.06));
+        let inv = t_target_source.inverse();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let n = Normal::new(0.0, noise.max(1e-12)).unwrap();
+        let source = sp
+            .iter()
+            .map(|p| {
+                let q = inv * p;
+                Point3::new(q.x + n.sample(&mut rng), q.y + n.sample(&mut rng), q.z + n.sample(&mut rng))
+            })
+            .collect();
+        (source, target, t_target_source)
+    }
+
+    fn err(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
+        let d = a.inverse() * b;
+        (d.translation.vector.norm() * 1e3, d.rotation.angle().to_degrees())
+    }
+
+    #[test]
+    fn point_to_plane_recovers_a_known_pose_from_a_resampled_noisy_cloud() {
+        let (src, tgt, truth) = setup(0.001);
+        let r = icp(
+            &src,
+            &tgt,
+            &Isometry3::identity(),
+            &IcpParams { max_correspondence_m: 0.03, ..Default::default() },
+        )
+        .unwrap();
+        let (mm, deg) = err(&r.t_target_source, &truth);
+        assert!(mm < 1.0 && deg < 0.3, "error {mm:.3} mm {deg:.3} deg after {} iterations", r.iterations);
+        assert!(r.converged);
+        assert!(r.inlier_fraction > 0.99, "{}", r.inlier_fraction);
+        assert!(r.inlier_rmse_m < 0.003);
+    }
+
+    #[test]
+    fn point_to_point_recovers_a_known_pose() {
+        let (src, tgt, truth) = setup(0.0005);
+        let params = IcpParams {
+            method: IcpMethod::PointToPoint,
+            max_correspondence_m: 0.03,
+            max_iterations: 100,
+            robust: RobustKernel::None,
+            ..Default::default()
+        };
+        let r = icp(&src, &tgt, &Isometry3::identity(), &params).unwrap();
+        let (mm, deg) = err(&r.t_target_source, &truth);
+        assert!(mm < 2.0 && deg < 0.5, "error {mm:.3} mm {deg:.3} deg after {} iterations", r.iterations);
+    }
+
+    #[test]
+    fn trimming_and_tukey_ignore_gross_outliers() {
+        let (mut src, tgt, truth) = setup(0.0005);
+        // 20 % of the points replaced by junk 1-2 cm off the surface.
+        for (i, p) in src.iter_mut().enumerate() {
+            if i % 5 == 0 {
+                p.z += 0.01 + 0.01 * ((i % 7) as f64 / 7.0);
+            }
+        }
+        let params = IcpParams {
+            max_correspondence_m: 0.03,
+            trim_fraction: 0.25,
+            robust: RobustKernel::Tukey { c_m: 0.006 },
+            max_iterations: 50,
+            ..Default::default()
+        };
+        let r = icp(&src, &tgt, &Isometry3::identity(), &params).unwrap();
+        let (mm, deg) = err(&r.t_target_source, &truth);
+        assert!(mm < 1.5 && deg < 0.4, "error {mm:.3} mm {deg:.3} deg");
+    }
+
+    #[test]
+    fn bad_inputs_are_errors() {
+        let (src, tgt, _) = setup(0.0);
+        let p = IcpParams::default();
+        assert!(matches!(icp(&[], &tgt, &Isometry3::identity(), &p), Err(IcpError::EmptySource)));
+        let mut nan = src.clone();
+        nan[5].y = f64::NAN;
+        assert!(matches!(
+            icp(&nan, &tgt, &Isometry3::identity(), &p),
+            Err(IcpError::NonFinite { index: 5, .. })
+        ));
+        let bare = IcpTarget::new(tgt.points().to_vec(), None).unwrap();
+        assert!(matches!(icp(&src, &bare, &Isometry3::identity(), &p), Err(IcpError::MissingNormals)));
+        assert!(matches!(IcpTarget::new(vec![], None), Err(IcpError::EmptyTarget)));
+    }
+}

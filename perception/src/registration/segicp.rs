@@ -1,0 +1,464 @@
+//! The SegICP estimator: crop -> candidates -> coarse ICP -> refine the best at their own view -> select.
+
+use super::pose_error::pose_error;
+use super::{
+    EstimateDiagnostics, ObjectModel, PoseEstimate, PoseSource, RegistrationError, SelectionMetric,
+    StageTimings,
+};
+use crate::candidates::{look_at_rotation, Candidate};
+use crate::cloud::{remove_statistical_outliers, voxel_downsample, OutlierParams, PointCloud, Viewpoint};
+use crate::icp::{evaluate, icp_schedule, IcpMethod, IcpParams, IcpTarget, RobustKernel};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Pruning of candidates around the previous estimate (the paper reports a 2-3x speed-up).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PruneParams {
+    /// Prune at all when a previous estimate is given.
+    pub enabled: bool,
+    /// Skip a candidate whose initial orientation is more than this from the previous estimate's, degrees
+    /// (θ = acos(2⟨q1,q2⟩² − 1), symmetry-aware).
+    pub max_rotation_deg: f64,
+    /// Skip a candidate whose initial position is more than this from the previous estimate's, metres. When no
+    /// candidate passes both gates the full set is used (the object moved).
+    pub max_translation_m: f64,
+    /// Hypotheses refined from the coarse stage when pruning, besides the previous estimate itself.
+    pub refine_count: usize,
+}
+
+impl Default for PruneParams {
+    /// Enabled, 40°, 0.10 m, refine 1 coarse hypothesis besides the previous estimate.
+    fn default() -> Self {
+        Self { enabled: true, max_rotation_deg: 40.0, max_translation_m: 0.10, refine_count: 1 }
+    }
+}
+
+/// Parameters of [`SegIcp`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SegIcpParams {
+    /// A crop with fewer points is an error. Default 50.
+    pub min_crop_points: usize,
+    /// Statistical outlier removal on the crop before anything else (`None` to skip). Default: None (robust
+    /// weights already discount stray points, and removal costs ~2 ms per 10k points).
+    pub outliers: Option<OutlierParams>,
+    /// Voxel size of the crop for the coarse stage, metres. Default 0.008.
+    pub coarse_voxel_m: f64,
+    /// Coarse ICP stages, run from every kept candidate's initial pose against its coarse cloud.
+    pub coarse: Vec<IcpParams>,
+    /// Gate for ranking coarse results (scene-to-model x model-to-scene inlier fractions), metres. Default 0.01.
+    pub coarse_tau_m: f64,
+    /// Best coarse hypotheses (distinct poses) refined. Default 3.
+    pub refine_count: usize,
+    /// Voxel size of the crop for the fine stage and the selection metric, metres. Default 0.003.
+    pub fine_voxel_m: f64,
+    /// Render-then-ICP rounds per refined hypothesis: each renders the model from the viewpoint at the current
+    /// pose (so its visible side matches the crop's) and runs `fine`. Default 2.
+    pub fine_rounds: usize,
+    /// Fine ICP stages.
+    pub fine: Vec<IcpParams>,
+    /// Selection gate τ, metres. Default 0.005.
+    pub tau_m: f64,
+    /// Pruning around the previous estimate.
+    pub prune: PruneParams,
+}
+
+impl Default for SegIcpParams {
+    fn default() -> Self {
+        let p2pl = IcpParams { method: IcpMethod::PointToPlane, ..IcpParams::default() };
+        Self {
+            min_crop_points: 50,
+            outliers: None,
+            coarse_voxel_m: 0.008,
+            coarse: vec![
+                IcpParams {
+                    max_correspondence_m: 0.05,
+                    max_iterations: 10,
+                    robust: RobustKernel::Huber { k_m: 0.01 },
+                    ..p2pl
+                },
+                IcpParams {
+                    max_correspondence_m: 0.02,
+                    max_iterations: 10,
+                    robust: RobustKernel::Huber { k_m: 0.005 },
+                    ..p2pl
+                },
+            ],
+            coarse_tau_m: 0.01,
+            refine_count: 3,
+            fine_voxel_m: 0.003,
+            fine_rounds: 2,
+            fine: vec![
+                IcpParams {
+                    max_correspondence_m: 0.015,
+                    max_iterations: 10,
+                    robust: RobustKernel::Huber { k_m: 0.004 },
+                    ..p2pl
+                },
+                IcpParams {
+                    max_correspondence_m: 0.008,
+                    max_iterations: 20,
+                    robust: RobustKernel::Tukey { c_m: 0.008 },
+                    ..p2pl
+                },
+            ],
+            tau_m: 0.005,
+            prune: PruneParams::default(),
+        }
+    }
+}
+
+/// One pose hypothesis.
+#[derive(Clone, Copy, Debug)]
+struct Hypothesis {
+    candidate: Option<usize>,
+    t_cloud_object: Isometry3<f64>,
+    score: f64,
+    iterations: usize,
+}
+
+/// A refined hypothesis.
+#[derive(Clone, Copy, Debug)]
+struct Refined {
+    hyp: Hypothesis,
+    metric: SelectionMetric,
+    icp_inlier_fraction: f64,
+    icp_inlier_rmse_m: f64,
+}
+
+/// SegICP single-object pose estimation on a labelled crop.
+#[derive(Clone, Debug, Default)]
+pub struct SegIcp {
+    /// Parameters.
+    pub params: SegIcpParams,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+impl SegIcp {
+    /// An estimator with `params`.
+    pub fn new(params: SegIcpParams) -> Self {
+        Self { params }
+    }
+
+    /// Estimates the pose of `object` from `crop` (its points only, in one frame, with the viewpoint they were
+    /// seen from). With `previous` (an estimate in the same frame), candidates far from it are pruned and it is
+    /// refined as one more hypothesis. The result's `t_cloud_object` is in the crop's frame.
+    pub fn estimate(
+        &self,
+        crop: &PointCloud,
+        object: &ObjectModel,
+        previous: Option<&PoseEstimate>,
+    ) -> Result<PoseEstimate, RegistrationError> {
+        let t_all = Instant::now();
+        let p = &self.params;
+        let name = || object.name.clone();
+        if crop.is_empty() {
+            return Err(RegistrationError::EmptyCrop { object: name() });
+        }
+        crop.validate().map_err(|source| RegistrationError::BadCrop { object: name(), source })?;
+        if crop.len() < p.min_crop_points {
+            return Err(RegistrationError::TooFewPoints {
+                object: name(),
+                points: crop.len(),
+                min: p.min_crop_points,
+            });
+        }
+        let icp_err = |source| RegistrationError::Icp { object: name(), source };
+        let cloud_err = |source| RegistrationError::BadCrop { object: name(), source };
+        let mut diag = EstimateDiagnostics { crop_points: crop.len(), ..Default::default() };
+
+        // Preprocess.
+        let t0 = Instant::now();
+        let kept;
+        let crop = match &p.outliers {
+            Some(op) => {
+                kept = remove_statistical_outliers(crop, op).map_err(cloud_err)?.0;
+                &kept
+            }
+            None => crop,
+        };
+        diag.crop_points_kept = crop.len();
+        let coarse_src = voxel_downsample(crop, p.coarse_voxel_m).map_err(cloud_err)?.points;
+        let fine_src = voxel_downsample(crop, p.fine_voxel_m).map_err(cloud_err)?.points;
+        diag.coarse_points = coarse_src.len();
+        diag.fine_points = fine_src.len();
+        let coarse_scene = IcpTarget::new(coarse_src.clone(), None).map_err(icp_err)?;
+        let fine_scene = IcpTarget::new(fine_src.clone(), None).map_err(icp_err)?;
+        let centroid = crop.centroid().ok_or_else(|| RegistrationError::EmptyCrop { object: name() })?;
+        let viewpoint = crop.viewpoint;
+        let preprocess_ms = ms(t0);
+
+        // Initial poses and pruning.
+        let t0 = Instant::now();
+        let cands = &object.candidates().candidates;
+        diag.candidates_total = cands.len();
+        let inits: Vec<Isometry3<f64>> =
+            cands.iter().map(|c| initial_pose(c, &centroid, &viewpoint)).collect();
+        let mut chosen: Vec<usize> = (0..cands.len()).collect();
+        let mut refine_count = p.refine_count;
+        if let (Some(prev), true) = (previous, p.prune.enabled) {
+            let near: Vec<usize> = chosen
+                .iter()
+                .copied()
+                .filter(|&i| {
+                    let e = pose_error(&inits[i], &prev.t_cloud_object, &object.symmetry);
+                    e.rotation_deg <= p.prune.max_rotation_deg
+                        && e.translation_mm * 1e-3 <= p.prune.max_translation_m
+                })
+                .collect();
+            if near.is_empty() {
+                diag.prune_fallback = true;
+            } else {
+                diag.candidates_pruned = chosen.len() - near.len();
+                chosen = near;
+                refine_count = p.prune.refine_count;
+            }
+        }
+        diag.candidates_tried = chosen.len();
+        let init_ms = ms(t0);
+
+        // Coarse ICP over the kept candidates, in parallel.
+        let t0 = Instant::now();
+        let coarse_tau = p.coarse_tau_m;
+        let mut hyps: Vec<Hypothesis> = chosen
+            .par_iter()
+            .map(|&i| {
+                let c = &cands[i];
+                let r = icp_schedule(&coarse_src, &c.coarse, &inits[i].inverse(), &p.coarse)?;
+                let t_cloud_object = r.t_target_source.inverse();
+                let scene_frac =
+                    evaluate(&coarse_src, &c.coarse, &r.t_target_source, coarse_tau).inlier_fraction;
+                let model_frac =
+                    evaluate(c.coarse.points(), &coarse_scene, &t_cloud_object, coarse_tau).inlier_fraction;
+                Ok(Hypothesis {
+                    candidate: Some(i),
+                    t_cloud_object,
+                    score: scene_frac * model_frac,
+                    iterations: r.iterations,
+                })
+            })
+            .collect::<Result<_, _>>()
+            .map_err(icp_err)?;
+        hyps.sort_by(|a, b| b.score.total_cmp(&a.score).then(a.candidate.cmp(&b.candidate)));
+        let mut refine: Vec<Hypothesis> = Vec::new();
+        if let (Some(prev), true) = (previous, p.prune.enabled) {
+            refine.push(Hypothesis {
+                candidate: None,
+                t_cloud_object: prev.t_cloud_object,
+                score: 0.0,
+                iterations: 0,
+            });
+        }
+        let limit = refine.len() + refine_count.max(1);
+        for h in &hyps {
+            if refine.len() >= limit {
+                break;
+            }
+            let distinct = refine.iter().all(|o| {
+                let e = pose_error(&h.t_cloud_object, &o.t_cloud_object, &object.symmetry);
+                e.translation_mm > 10.0 || e.rotation_deg > 5.0
+            });
+            if distinct {
+                refine.push(*h);
+            }
+        }
+        let coarse_ms = ms(t0);
+
+        // Refine each hypothesis at its own view, then select.
+        let t0 = Instant::now();
+        let refined: Vec<Refined> = refine
+            .par_iter()
+            .map(|h| self.refine(h, object, &fine_src, &fine_scene, &viewpoint))
+            .collect::<Result<Vec<Option<Refined>>, _>>()
+            .map_err(icp_err)?
+            .into_iter()
+            .flatten()
+            .collect();
+        diag.hypotheses_refined = refined.len();
+        let mut order: Vec<&Refined> = refined.iter().collect();
+        order.sort_by(|a, b| {
+            b.metric
+                .score
+                .total_cmp(&a.metric.score)
+                .then(a.metric.model_inlier_rmse_m.total_cmp(&b.metric.model_inlier_rmse_m))
+        });
+        let best = *order.first().ok_or_else(|| RegistrationError::NoHypothesis { object: name() })?;
+        diag.runner_up_score = order.get(1).map_or(0.0, |r| r.metric.score);
+        let refine_ms = ms(t0);
+
+        diag.chosen_candidate = best.hyp.candidate;
+        diag.chosen_view = best.hyp.candidate.map(|i| cands[i].view);
+        diag.icp_iterations = best.hyp.iterations;
+        diag.icp_inlier_fraction = best.icp_inlier_fraction;
+        diag.icp_inlier_rmse_m = best.icp_inlier_rmse_m;
+        diag.timings = StageTimings { preprocess_ms, init_ms, coarse_ms, refine_ms, total_ms: ms(t_all) };
+        Ok(PoseEstimate {
+            object: object.name.clone(),
+            class: object.class,
+            t_cloud_object: best.hyp.t_cloud_object,
+            source: PoseSource::Estimated,
+            metric: best.metric,
+            diagnostics: diag,
+        })
+    }
+
+    /// Render-at-pose + fine ICP rounds, then the selection metric. `None` when the model is not visible.
+    fn refine(
+        &self,
+        h: &Hypothesis,
+        object: &ObjectModel,
+        fine_src: &[Point3<f64>],
+        fine_scene: &IcpTarget,
+        viewpoint: &Viewpoint,
+    ) -> Result<Option<Refined>, crate::icp::IcpError> {
+        let p = &self.params;
+        let mut t = h.t_cloud_object;
+        let mut iterations = h.iterations;
+        let mut last = None;
+        for _ in 0..p.fine_rounds.max(1) {
+            let surface = object.render_from(&t, viewpoint);
+            if surface.points.len() < 10 {
+                return Ok(None);
+            }
+            let target = IcpTarget::new(surface.points, Some(surface.normals))?;
+            let r = icp_schedule(fine_src, &target, &t.inverse(), &p.fine)?;
+            t = r.t_target_source.inverse();
+            iterations += r.iterations;
+            last = Some((target, r));
+        }
+        let Some((target, r)) = last else { return Ok(None) };
+        let model = evaluate(target.points(), fine_scene, &t, p.tau_m);
+        let scene = evaluate(fine_src, &target, &t.inverse(), p.tau_m);
+        let metric = SelectionMetric {
+            tau_m: p.tau_m,
+            model_inlier_fraction: model.inlier_fraction,
+            model_inlier_rmse_m: model.inlier_rmse_m,
+            scene_inlier_fraction: scene.inlier_fraction,
+            score: model.inlier_fraction * scene.inlier_fraction,
+        };
+        Ok(Some(Refined {
+            hyp: Hypothesis { t_cloud_object: t, iterations, ..*h },
+            metric,
+            icp_inlier_fraction: r.inlier_fraction,
+            icp_inlier_rmse_m: r.inlier_rmse_m,
+        }))
+    }
+}
+
+/// The pose a candidate suggests for a crop with centroid `centroid` seen from `viewpoint`: the candidate's view
+/// turned onto the ray through the centroid, its visible centroid placed on the crop's.
+pub fn initial_pose(candidate: &Candidate, centroid: &Point3<f64>, viewpoint: &Viewpoint) -> Isometry3<f64> {
+    let r_cloud_ray = look_at_rotation(&(centroid - viewpoint.origin), &viewpoint.up);
+    let r = UnitQuaternion::from_rotation_matrix(&(r_cloud_ray * candidate.r_ray_object));
+    let t = centroid.coords - r * candidate.centroid_object.coords;
+    Isometry3::from_parts(Translation3::from(t), r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::candidates::CandidateParams;
+    use crate::registration::{PoseSource, Symmetry};
+    use crate::test_shapes::{look_at, part_mesh, view_points};
+    use nalgebra::Vector3;
+    use scenes::{ObjectClass, TriMesh};
+
+    fn scene(yaw: f64, seed: u64) -> (PointCloud, Isometry3<f64>) {
+        let t_world_object = Isometry3::new(Vector3::new(0.7, 0.05, 0.72), Vector3::new(0.0, 0.0, yaw));
+        let t_world_camera = look_at(Point3::new(0.0, 0.1, 1.45), Point3::new(0.7, 0.0, 0.75));
+        let t_camera_object = t_world_camera.inverse() * t_world_object;
+        let pts = view_points(&part_mesh(), &t_camera_object, 0.001, seed);
+        (PointCloud::from_points(pts), t_camera_object)
+    }
+
+    #[test]
+    fn estimates_a_synthetic_part_to_a_millimetre_from_any_yaw() {
+        let model = ObjectModel::new(
+            "part",
+            ObjectClass::Engine,
+            &part_mesh(),
+            Symmetry::None,
+            &CandidateParams::default(),
+        )
+        .unwrap();
+        let est = SegIcp::default();
+        for (k, yaw) in [0.3f64, 1.9, -2.4, 3.0].iter().enumerate() {
+            let (crop, truth) = scene(*yaw, k as u64);
+            let e = est.estimate(&crop, &model, None).unwrap();
+            let err = pose_error(&e.t_cloud_object, &truth, &Symmetry::None);
+            assert!(
+                err.translation_mm < 2.0 && err.rotation_deg < 1.0,
+                "yaw {yaw}: {err:?} {:?}",
+                e.diagnostics
+            );
+            assert_eq!(e.source, PoseSource::Estimated);
+            assert!(
+                e.metric.model_inlier_fraction > 0.8 && e.metric.scene_inlier_fraction > 0.8,
+                "{:?}",
+                e.metric
+            );
+        }
+    }
+
+    #[test]
+    fn pruning_around_the_previous_estimate_tries_fewer_candidates_and_agrees() {
+        let model = ObjectModel::new(
+            "part",
+            ObjectClass::Engine,
+            &part_mesh(),
+            Symmetry::None,
+            &CandidateParams::default(),
+        )
+        .unwrap();
+        let est = SegIcp::default();
+        let (crop0, _) = scene(1.0, 7);
+        let first = est.estimate(&crop0, &model, None).unwrap();
+        let (crop1, truth) = scene(1.02, 8);
+        let full = est.estimate(&crop1, &model, None).unwrap();
+        let pruned = est.estimate(&crop1, &model, Some(&first)).unwrap();
+        assert!(
+            pruned.diagnostics.candidates_tried * 3 < full.diagnostics.candidates_tried,
+            "{:?}",
+            pruned.diagnostics
+        );
+        let d = pose_error(&pruned.t_cloud_object, &full.t_cloud_object, &Symmetry::None);
+        assert!(d.translation_mm < 0.5 && d.rotation_deg < 0.2, "{d:?}");
+        assert!(pose_error(&pruned.t_cloud_object, &truth, &Symmetry::None).success());
+    }
+
+    #[test]
+    fn empty_or_nan_crops_and_faceless_meshes_are_clear_errors() {
+        let model = ObjectModel::new(
+            "part",
+            ObjectClass::Engine,
+            &part_mesh(),
+            Symmetry::None,
+            &CandidateParams::default(),
+        )
+        .unwrap();
+        let est = SegIcp::default();
+        let e = est.estimate(&PointCloud::default(), &model, None).unwrap_err();
+        assert!(matches!(e, RegistrationError::EmptyCrop { .. }), "{e}");
+        assert!(e.to_string().contains("part"));
+        let (mut crop, _) = scene(0.5, 1);
+        crop.points[10].z = f64::NAN;
+        let e = est.estimate(&crop, &model, None).unwrap_err();
+        assert!(matches!(e, RegistrationError::BadCrop { .. }), "{e}");
+        let few = PointCloud::from_points(crop.points[..5].to_vec());
+        assert!(matches!(est.estimate(&few, &model, None), Err(RegistrationError::TooFewPoints { .. })));
+        let faceless = TriMesh::new(vec![Point3::origin(); 3], vec![]);
+        let e = ObjectModel::new(
+            "flat",
+            ObjectClass::Cap,
+            &faceless,
+            Symmetry::None,
+            &CandidateParams::default(),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("flat") && e.to_string().contains("no triangles"), "{e}");
+    }
+}
