@@ -7,7 +7,7 @@ use std::ops::Range;
 
 use nalgebra::{Isometry3, Translation3};
 
-use crate::kinematics::KinematicTree;
+use crate::kinematics::{KinematicTree, LinkId};
 
 /// iiwa14 URDF text.
 pub const IIWA14_URDF: &str = include_str!("../urdf/iiwa14.urdf");
@@ -108,10 +108,39 @@ pub fn t_flange_tcp() -> Isometry3<f64> {
 }
 
 /// The whole robot: torso + head, the iiwa14 on `arm_mount`, the 2F-85 on the flange. Root: `torso_base`.
+///
+/// The attaching fixed joints are named `arm_mount_to_iiwa_link_0` and `iiwa_flange_to_gripper_base`.
 #[derive(Clone, Debug)]
 pub struct SystemModel {
     /// The assembled tree; `q` order is documented in this module.
     pub tree: KinematicTree,
+    /// Frequently used links of `tree`, looked up once.
+    pub links: SystemLinks,
+}
+
+/// Link ids of the frames most code needs, in [`SystemModel::tree`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SystemLinks {
+    /// `torso_base` (the root).
+    pub torso_base: LinkId,
+    /// `iiwa_link_0`.
+    pub arm_base: LinkId,
+    /// `iiwa_flange`.
+    pub flange: LinkId,
+    /// `tcp`.
+    pub tcp: LinkId,
+    /// `left_pad`.
+    pub left_pad: LinkId,
+    /// `right_pad`.
+    pub right_pad: LinkId,
+    /// `head_tilt_link`.
+    pub head_tilt: LinkId,
+    /// `kinect_ir_optical`.
+    pub kinect_ir: LinkId,
+    /// `kinect_rgb_optical`.
+    pub kinect_rgb: LinkId,
+    /// `kinect_projector`.
+    pub kinect_projector: LinkId,
 }
 
 impl SystemModel {
@@ -168,5 +197,18 @@ pub fn system() -> SystemModel {
     tree.attach(names::ARM_MOUNT, iiwa14(), Isometry3::identity()).expect("iiwa attaches to the torso");
     tree.attach(names::FLANGE, gripper_2f85(), t_flange_gripper()).expect("gripper attaches to the flange");
     debug_assert_eq!(tree.num_positions(), SystemModel::NUM_POSITIONS);
-    SystemModel { tree }
+    let id = |name: &str| tree.link_id(name).unwrap_or_else(|| panic!("system model lacks link {name}"));
+    let links = SystemLinks {
+        torso_base: id(names::TORSO_BASE),
+        arm_base: id(names::ARM_BASE),
+        flange: id(names::FLANGE),
+        tcp: id(names::TCP),
+        left_pad: id(names::LEFT_PAD),
+        right_pad: id(names::RIGHT_PAD),
+        head_tilt: id(names::HEAD_TILT),
+        kinect_ir: id(names::KINECT_IR),
+        kinect_rgb: id(names::KINECT_RGB),
+        kinect_projector: id(names::KINECT_PROJECTOR),
+    };
+    SystemModel { tree, links }
 }

@@ -152,6 +152,10 @@ fn system_frames_match_the_layout() {
     let q = t.zero_q();
     let p = |name: &str| t.link_pose(&q, t.link_id(name).unwrap());
     assert_eq!(t.link(t.root_link()).name, names::TORSO_BASE);
+    assert_eq!(sys.links.torso_base, t.root_link());
+    assert_eq!(t.link(sys.links.tcp).name, names::TCP);
+    assert_eq!(t.link(sys.links.kinect_rgb).name, names::KINECT_RGB);
+    assert_eq!(t.link(sys.links.right_pad).name, names::RIGHT_PAD);
     assert!((p(names::ARM_BASE).translation.vector - Vector3::new(0.10, -0.15, 0.78)).norm() < 1e-12);
     assert!((p(names::FLANGE).translation.vector - Vector3::new(0.10, -0.15, 0.78 + 1.306)).norm() < 1e-12);
     let tcp = p(names::TCP);
