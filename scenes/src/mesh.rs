@@ -6,6 +6,7 @@ mod io;
 mod normals;
 mod raycast;
 mod sampling;
+mod shells;
 mod topology;
 mod volume;
 

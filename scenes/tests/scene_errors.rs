@@ -217,3 +217,59 @@ fn syntax_errors_and_io_errors_name_the_file() {
     let e = Scene::load(std::path::Path::new("/no/such/dir/scene.toml")).unwrap_err();
     assert!(e.to_string().contains("/no/such/dir/scene.toml"));
 }
+
+#[test]
+fn mutated_scene_files_never_panic() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
+    let lines: Vec<&str> = BASE.lines().collect();
+    let replacements =
+        ["-1", "1e300", "nan", "inf", "0", "\"x\"", "[]", "[1, 2]", "{}", "true", "-0.0", "99999999999"];
+    let mut errors = 0;
+    for _ in 0..400 {
+        let mut l: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+        for _ in 0..rng.random_range(1..4) {
+            let i = rng.random_range(0..l.len());
+            match rng.random_range(0..5) {
+                0 => {
+                    l.remove(i);
+                }
+                1 => {
+                    let dup = l[i].clone();
+                    l.insert(i, dup);
+                }
+                2 => {
+                    // Replace the first number on the line.
+                    let s = l[i].clone();
+                    if let Some(start) = s.find(|c: char| c.is_ascii_digit()) {
+                        let end = s[start..]
+                            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+                            .map_or(s.len(), |e| start + e);
+                        let r = replacements[rng.random_range(0..replacements.len())];
+                        l[i] = format!("{}{}{}", &s[..start], r, &s[end..]);
+                    }
+                }
+                3 => {
+                    let cut = rng.random_range(0..=l[i].len());
+                    if l[i].is_char_boundary(cut) {
+                        l[i].truncate(cut);
+                    }
+                }
+                _ => {
+                    let j = rng.random_range(0..l.len());
+                    l.swap(i, j);
+                }
+            }
+        }
+        let text = l.join("\n");
+        match Scene::from_toml_str(&text, FILE).and_then(|s| s.instantiate(3)) {
+            Ok(_) => {}
+            Err(e) => {
+                errors += 1;
+                let msg = e.to_string();
+                assert!(msg.contains(FILE), "{msg}");
+            }
+        }
+    }
+    assert!(errors > 100, "mutations should mostly break the file ({errors} errors)");
+}

@@ -47,22 +47,31 @@ impl TriMesh {
         best
     }
 
-    /// True when `point` lies inside the closed mesh (parity of crossings along a fixed, slightly skewed
-    /// ray direction, chosen to avoid grazing axis-aligned edges). Only meaningful for watertight meshes
-    /// without overlapping shells.
+    /// True when `point` lies inside the closed mesh: the majority vote of the crossing parity along three
+    /// skewed ray directions (one ray grazing an edge or vertex can miscount; three rarely all do).
+    /// Only meaningful for watertight meshes without overlapping shells.
     pub fn contains_point(&self, point: &Point3<f64>) -> bool {
-        let dir = Vector3::new(0.5773, 0.5774, 0.5775).normalize();
+        let dirs = [
+            Vector3::new(0.5773, 0.5774, 0.5775),
+            Vector3::new(-0.6137, 0.2919, 0.7336),
+            Vector3::new(0.1871, -0.8412, -0.5073),
+        ];
+        let inside = dirs.iter().filter(|d| self.crossings(point, &d.normalize()) % 2 == 1).count();
+        inside >= 2
+    }
+
+    /// Number of surface crossings of the ray from `point` along `dir` (walking hit to hit).
+    fn crossings(&self, point: &Point3<f64>, dir: &Vector3<f64>) -> usize {
         let mut origin = *point;
         let mut crossings = 0;
-        // Walk hit to hit; each step restarts just past the previous hit.
-        while let Some(hit) = self.ray_cast(&origin, &dir) {
+        while let Some(hit) = self.ray_cast(&origin, dir) {
             crossings += 1;
             origin = hit.point + dir * 1e-9;
             if crossings > 10_000 {
                 break;
             }
         }
-        crossings % 2 == 1
+        crossings
     }
 }
 

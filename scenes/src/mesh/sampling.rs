@@ -11,8 +11,17 @@ impl TriMesh {
     /// metres. Same `seed`, same samples. Empty when the mesh has no area.
     ///
     /// Every triangle counts, including faces hidden inside overlapping shells (see the object docs);
-    /// use rendered views when only visible surface is wanted.
+    /// [`TriMesh::sample_exterior_surface`] skips those.
     pub fn sample_surface(&self, n: usize, seed: u64) -> Vec<(Point3<f64>, Vector3<f64>)> {
+        self.sample_surface_indexed(n, seed).into_iter().map(|(p, n, _)| (p, n)).collect()
+    }
+
+    /// [`TriMesh::sample_surface`] with the index of each sample's triangle.
+    pub(crate) fn sample_surface_indexed(
+        &self,
+        n: usize,
+        seed: u64,
+    ) -> Vec<(Point3<f64>, Vector3<f64>, usize)> {
         let mut cumulative = Vec::with_capacity(self.triangles.len());
         let mut total = 0.0;
         for i in 0..self.triangles.len() {
@@ -36,7 +45,7 @@ impl TriMesh {
                     u = 1.0 - u;
                     v = 1.0 - v;
                 }
-                (a + (b - a) * u + (c - a) * v, self.face_normal(i))
+                (a + (b - a) * u + (c - a) * v, self.face_normal(i), i)
             })
             .collect()
     }

@@ -1,7 +1,7 @@
 //! A single-cylinder motorcycle engine block with an open oil fill port on top.
 //!
 //! Engine frame: origin at the bottom centre of the crankcase, resting on z = 0; x forward (towards the
-//! exhaust), y left, z up. About 0.34 (x) x 0.26 (y) x 0.27 (z) m. Parts: crankcase (a chamfered side
+//! exhaust), y left, z up. About 0.34 (x) x 0.23 (y) x 0.28 (z) m. Parts: crankcase (a chamfered side
 //! profile extruded across), a cylinder barrel tilted 12° forward with squared cooling fins and a head with
 //! exhaust and intake stubs, clutch cover (right, −y) and stator cover (left, +y) with bolt heads, a front
 //! sprocket cover, engine mounts, and the oil filler neck at the rear of the crankcase top.
@@ -43,7 +43,7 @@ pub struct EngineModel {
 }
 
 impl EngineModel {
-    /// Builds the engine (about 12k triangles; a few milliseconds).
+    /// Builds the engine (about 10.6k triangles; about a millisecond).
     pub fn new() -> EngineModel {
         EngineModel { mesh: engine_mesh(), t_engine_port: t_engine_port() }
     }
@@ -271,6 +271,25 @@ mod tests {
             let inside = (q.x * q.x + q.y * q.y).sqrt() < probe && q.z < -1e-6 && q.z > -PORT_DEPTH_M + 1e-6;
             assert!(!inside, "vertex {q:?} inside the bore");
         }
+    }
+
+    #[test]
+    fn exterior_samples_skip_the_faces_hidden_where_parts_join() {
+        let mesh = engine_mesh();
+        let samples = mesh.sample_exterior_surface(2000, 7);
+        assert_eq!(samples.len(), 2000);
+        // None lies strictly inside the crankcase block (e.g. on the barrel's embedded base).
+        let crankcase = crankcase();
+        for (p, n) in &samples {
+            assert!(!crankcase.contains_point(&(p + n * 1e-6)), "{p:?}");
+        }
+        // ...while the plain sampler does put some there.
+        let hidden = mesh
+            .sample_surface(2000, 7)
+            .iter()
+            .filter(|(p, n)| crankcase.contains_point(&(p + n * 1e-6)))
+            .count();
+        assert!(hidden > 0);
     }
 
     #[test]

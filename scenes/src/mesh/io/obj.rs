@@ -122,6 +122,16 @@ mod tests {
     }
 
     #[test]
+    fn truncated_files_never_panic() {
+        let text = capsule(0.02, 0.1, 6, 2).to_obj_string();
+        for cut in 0..text.len() {
+            if let Err(e) = TriMesh::from_obj_str(&text[..cut], "cut.obj") {
+                assert!(e.to_string().contains("cut.obj"));
+            }
+        }
+    }
+
+    #[test]
     fn load_and_save_dispatch_by_extension() {
         let dir = std::env::temp_dir().join(format!("scenes_mesh_io_{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
