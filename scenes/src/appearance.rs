@@ -7,8 +7,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Axis {
+    /// The object's x axis.
     X,
+    /// The object's y axis.
     Y,
+    /// The object's z axis.
     Z,
 }
 
@@ -18,11 +21,30 @@ pub enum Axis {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Texture {
     /// A 3-D checkerboard of cubes `cell_m` metres on a side, alternating the base colour and `color`.
-    Checker { cell_m: f64, color: [f32; 3] },
+    Checker {
+        /// Cube side, metres.
+        cell_m: f64,
+        /// The second colour.
+        color: [f32; 3],
+    },
     /// Stripes across `axis`, `period_m` metres per pair, alternating the base colour and `color`.
-    Stripes { period_m: f64, color: [f32; 3], axis: Axis },
+    Stripes {
+        /// Length of one base + one `color` stripe, metres.
+        period_m: f64,
+        /// The second colour.
+        color: [f32; 3],
+        /// The axis the stripes repeat along.
+        axis: Axis,
+    },
     /// Value noise with features about `cell_m` metres across, scaling the base colour by 1 ± `amplitude`.
-    Noise { cell_m: f64, amplitude: f32, seed: u64 },
+    Noise {
+        /// Feature size, metres.
+        cell_m: f64,
+        /// Relative brightness variation, 0..1.
+        amplitude: f32,
+        /// Pattern seed.
+        seed: u64,
+    },
 }
 
 impl Texture {

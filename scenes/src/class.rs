@@ -8,11 +8,17 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "snake_case")]
 #[repr(u8)]
 pub enum ObjectClass {
+    /// Table, clutter, floor: anything that is not a task object or the robot.
     Background = 0,
+    /// The motorcycle engine block.
     Engine = 1,
+    /// The funnel.
     Funnel = 2,
+    /// The oil bottle.
     OilBottle = 3,
+    /// The oil-filler cap.
     Cap = 4,
+    /// The robot's own links (arm, gripper, torso).
     Robot = 5,
 }
 

@@ -7,6 +7,8 @@
 //! - [`appearance`]: procedural albedo textures.
 //! - [`scene`]: scene files (TOML), validation with file/line/field errors, and seeded instantiation.
 
+#![warn(missing_docs)]
+
 pub mod appearance;
 pub mod class;
 pub mod mesh;

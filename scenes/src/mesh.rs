@@ -20,7 +20,9 @@ use serde::{Deserialize, Serialize};
 /// right-hand rule). Coordinates in metres, in the frame of the object that owns the mesh.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TriMesh {
+    /// Vertex positions, metres, object frame.
     pub vertices: Vec<Point3<f64>>,
+    /// Vertex index triples, counter-clockwise seen from outside.
     pub triangles: Vec<[u32; 3]>,
 }
 

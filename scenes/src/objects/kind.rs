@@ -21,17 +21,39 @@ pub enum ObjectKind {
     /// The work table ([`table`]).
     Table,
     /// A box of edge lengths `size` (x, y, z), metres.
-    Box { size: [f64; 3] },
+    Box {
+        /// Edge lengths (x, y, z), metres.
+        size: [f64; 3],
+    },
     /// An upright cylinder, metres.
-    Cylinder { radius: f64, height: f64 },
+    Cylinder {
+        /// Radius, metres.
+        radius: f64,
+        /// Height, metres.
+        height: f64,
+    },
     /// A flat wrench of overall `length`, metres.
-    Wrench { length: f64 },
+    Wrench {
+        /// Overall length, metres.
+        length: f64,
+    },
     /// A screwdriver of overall `length`, metres.
-    Screwdriver { length: f64 },
+    Screwdriver {
+        /// Overall length, metres.
+        length: f64,
+    },
     /// A hammer of overall `length`, metres.
-    Hammer { length: f64 },
+    Hammer {
+        /// Overall length, metres.
+        length: f64,
+    },
     /// A crumpled rag about `size` metres across; `seed` shapes its lumps.
-    Rag { size: f64, seed: u64 },
+    Rag {
+        /// Approximate size across, metres.
+        size: f64,
+        /// Shape seed.
+        seed: u64,
+    },
 }
 
 /// Physical properties for simulation.

@@ -7,31 +7,101 @@ pub enum SceneError {
     /// The file could not be read.
     #[error("{file}: {source}")]
     Io {
+        /// The file.
         file: String,
+        /// The underlying error.
         #[source]
         source: std::io::Error,
     },
-    /// The TOML is malformed, a field is missing or has the wrong type, or a key is unknown.
+    /// The TOML is malformed, a field is missing or has the wrong type, or a key is unknown (the message,
+    /// from the TOML parser, names the field; `snippet` is the offending line).
     #[error("{file}:{line}:{column}: {message} (in `{snippet}`)")]
-    Syntax { file: String, line: usize, column: usize, message: String, snippet: String },
+    Syntax {
+        /// The file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column (bytes).
+        column: usize,
+        /// The parser's message.
+        message: String,
+        /// The source line, trimmed.
+        snippet: String,
+    },
     /// `kind` names no known object kind (or texture, light or trajectory kind).
     #[error("{file}:{line}: field `{field}`: unknown kind `{kind}` (known: {known})")]
-    UnknownKind { file: String, line: usize, field: String, kind: String, known: String },
+    UnknownKind {
+        /// The file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// Field path.
+        field: String,
+        /// The unknown name.
+        kind: String,
+        /// The accepted names, comma separated.
+        known: String,
+    },
     /// `on` or `seated_in` names no object of the scene, or one that cannot hold this object.
     #[error("{file}:{line}: field `{field}`: {message}")]
-    BadTarget { file: String, line: usize, field: String, message: String },
+    BadTarget {
+        /// The file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// Field path.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A number is outside its allowed range.
     #[error("{file}:{line}: field `{field}`: {value} is out of range ({range})")]
-    OutOfRange { file: String, line: usize, field: String, value: String, range: String },
+    OutOfRange {
+        /// The file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// Field path.
+        field: String,
+        /// The value given.
+        value: String,
+        /// The allowed range.
+        range: String,
+    },
     /// Fields that cannot go together, or a missing choice (e.g. neither `pose`, `on` nor `seated_in`).
     #[error("{file}:{line}: field `{field}`: {message}")]
-    Invalid { file: String, line: usize, field: String, message: String },
+    Invalid {
+        /// The file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// Field path.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
     /// No collision-free random placement was found.
     #[error("{file}:{line}: field `{field}`: no collision-free place for `{object}` found in {tries} tries")]
-    Placement { file: String, line: usize, field: String, object: String, tries: usize },
+    Placement {
+        /// The file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// Field path.
+        field: String,
+        /// The object that could not be placed.
+        object: String,
+        /// Attempts made.
+        tries: usize,
+    },
     /// `scenes::builtin` was asked for a name it does not have.
     #[error("no builtin scene `{name}` (builtins: {known}); to load a file, give a path ending in .toml")]
-    UnknownBuiltin { name: String, known: String },
+    UnknownBuiltin {
+        /// The name asked for.
+        name: String,
+        /// The builtin names, comma separated.
+        known: String,
+    },
 }
 
 /// Maps byte offsets of one source text to 1-based lines and columns.

@@ -89,16 +89,29 @@ pub enum Placement {
     /// `pose = { xyz, rpy }`: `T_world_object` given outright.
     Pose(Isometry3<f64>),
     /// `on = "<support>"`, resting on the top of the support's bounding box.
-    On { support: String, spot: Spot },
+    On {
+        /// The support object's name.
+        support: String,
+        /// Where on it.
+        spot: Spot,
+    },
     /// `seated_in = "<engine>"`: a cap in the engine's fill port.
-    SeatedIn { target: String },
+    SeatedIn {
+        /// The engine's name.
+        target: String,
+    },
 }
 
 /// Where on its support an object rests.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Spot {
     /// `at = { xy, yaw }`: world x, y (metres) and yaw (radians).
-    Fixed { xy: [f64; 2], yaw: f64 },
+    Fixed {
+        /// World x, y of the object's origin, metres.
+        xy: [f64; 2],
+        /// Rotation about world z, radians.
+        yaw: f64,
+    },
     /// `random = { .. }`: seeded, collision-free.
     Random(RandomRegion),
 }

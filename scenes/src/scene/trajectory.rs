@@ -8,10 +8,24 @@ use serde::{Deserialize, Serialize};
 pub enum CameraTrajectory {
     /// Pan sweeps from `pan[0]` to `pan[1]` and back, `passes` one-way sweeps in all, while tilt moves
     /// linearly from `tilt[0]` to `tilt[1]`; `frames` poses. Radians.
-    HeadSweep { pan: [f64; 2], tilt: [f64; 2], frames: usize, passes: usize },
+    HeadSweep {
+        /// Pan at the start and end of the first sweep, radians.
+        pan: [f64; 2],
+        /// Tilt at the first and last frame, radians.
+        tilt: [f64; 2],
+        /// Number of poses.
+        frames: usize,
+        /// One-way pan sweeps.
+        passes: usize,
+    },
     /// Piecewise-linear through `(pan, tilt)` keyframes (radians), resampled to `frames` poses evenly spaced
     /// in keyframe index; `frames = None` gives one pose per keyframe.
-    Keyframes { keyframes: Vec<(f64, f64)>, frames: Option<usize> },
+    Keyframes {
+        /// `(pan, tilt)` keyframes, radians.
+        keyframes: Vec<(f64, f64)>,
+        /// Resample to this many poses.
+        frames: Option<usize>,
+    },
 }
 
 impl CameraTrajectory {

@@ -7,16 +7,28 @@ pub enum MeshError {
     /// The file could not be opened, read or written.
     #[error("{file}: {source}")]
     Io {
+        /// The file.
         file: String,
+        /// The underlying error.
         #[source]
         source: std::io::Error,
     },
     /// The extension is neither `.ply` nor `.obj`.
     #[error("{file}: unknown mesh format (expected a .ply or .obj extension)")]
-    UnknownFormat { file: String },
+    UnknownFormat {
+        /// The file.
+        file: String,
+    },
     /// The content is malformed.
     #[error("{file}: {location}: {message}")]
-    Parse { file: String, location: String, message: String },
+    Parse {
+        /// The file.
+        file: String,
+        /// Where: `line 12`, `face 7 (byte 300)`, `header`.
+        location: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 impl MeshError {
