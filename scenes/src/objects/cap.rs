@@ -6,7 +6,7 @@
 //! so that `T_engine_cap_seated = T_engine_port`.)
 
 use super::engine::{t_engine_port, PORT_DEPTH_M};
-use crate::primitives::lathe_shaped;
+use crate::primitives::{lathe, lathe_shaped};
 use crate::TriMesh;
 use nalgebra::Isometry3;
 
@@ -54,6 +54,24 @@ pub fn cap_mesh() -> TriMesh {
         [scale * t.cos(), scale * t.sin()]
     };
     lathe_shaped(&profile, CAP_KNURLS * 8, shape)
+}
+
+/// Pieces for physics, cap frame, each convex: the plug and the grip as plain cylinders (the whole cap's
+/// hull would be a cone too wide for the port).
+pub fn cap_collision_parts() -> Vec<TriMesh> {
+    let plug = [
+        (0.0, -CAP_PLUG_LENGTH_M),
+        (CAP_PLUG_RADIUS_M, -CAP_PLUG_LENGTH_M),
+        (CAP_PLUG_RADIUS_M, 0.0),
+        (0.0, 0.0),
+    ];
+    let grip = [
+        (0.0, 0.0),
+        (CAP_GRIP_RADIUS_M, 0.0),
+        (CAP_GRIP_RADIUS_M, CAP_GRIP_HEIGHT_M),
+        (0.0, CAP_GRIP_HEIGHT_M),
+    ];
+    vec![lathe(&plug, 48), lathe(&grip, 48)]
 }
 
 /// `T_engine_cap_seated`: the cap's pose in the engine frame when it sits in the fill port (its seating face

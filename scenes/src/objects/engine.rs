@@ -1,7 +1,7 @@
 //! A single-cylinder motorcycle engine block with an open oil fill port on top.
 //!
 //! Engine frame: origin at the bottom centre of the crankcase, resting on z = 0; x forward (towards the
-//! exhaust), y left, z up. About 0.34 (x) x 0.23 (y) x 0.28 (z) m. Parts: crankcase (a chamfered side
+//! exhaust), y left, z up. About 0.34 (x) x 0.25 (y) x 0.28 (z) m. Parts: crankcase (a chamfered side
 //! profile extruded across), a cylinder barrel tilted 12° forward with squared cooling fins and a head with
 //! exhaust and intake stubs, clutch cover (right, −y) and stator cover (left, +y) with bolt heads, a front
 //! sprocket cover, engine mounts, and the oil filler neck at the rear of the crankcase top.
@@ -68,12 +68,53 @@ pub fn t_engine_port_bottom() -> Isometry3<f64> {
 
 /// The engine mesh in the engine frame.
 pub fn engine_mesh() -> TriMesh {
+    let mut mesh = body();
+    mesh.append(&filler_neck());
+    mesh
+}
+
+/// Everything but the filler neck.
+fn body() -> TriMesh {
     let mut mesh = crankcase();
     mesh.append(&barrel_and_head());
     mesh.append(&side_covers());
     mesh.append(&mounts_and_sprocket_cover());
-    mesh.append(&filler_neck());
     mesh
+}
+
+/// Number of wedges the port wall is split into for collision.
+pub const PORT_COLLISION_WEDGES: usize = 24;
+
+/// Pieces for physics, engine frame: closed meshes each meant to be used through its convex hull (every
+/// body shell, whose hull fills fin gaps and cover steps), with the filler neck split so that the bore stays
+/// open: a solid base below the bore and [`PORT_COLLISION_WEDGES`] convex wedges around it whose inner faces
+/// are tangent to the bore radius [`PORT_RADIUS_M`] (so the collision bore is never narrower than the port).
+pub fn engine_collision_parts() -> Vec<TriMesh> {
+    let body = body();
+    let mut parts: Vec<TriMesh> = body.shells().iter().map(|s| body.submesh(s)).collect();
+    let [x, y, z_rim] = PORT_RIM_CENTRE_M;
+    let z_base = CRANKCASE_TOP_M - 0.005;
+    let z_bottom = z_rim - PORT_DEPTH_M;
+    let t = Isometry3::translation(x, y, 0.0);
+    let base = [(0.0, z_base), (0.024, z_base), (0.024, z_base + 0.005), (0.020, z_base + 0.008)];
+    let base: Vec<(f64, f64)> =
+        base.into_iter().chain([(0.016, z_base + 0.012), (0.016, z_bottom), (0.0, z_bottom)]).collect();
+    parts.push(lathe(&base, 48).transformed(&t));
+    let k = PORT_COLLISION_WEDGES;
+    let half = PI / k as f64;
+    let r_in = PORT_RADIUS_M / half.cos();
+    let r_out = PORT_BOSS_RADIUS_M / half.cos();
+    for i in 0..k {
+        let (a0, a1) = (2.0 * PI * i as f64 / k as f64, 2.0 * PI * (i + 1) as f64 / k as f64);
+        let quad = [
+            [r_in * a0.cos(), r_in * a0.sin()],
+            [r_out * a0.cos(), r_out * a0.sin()],
+            [r_out * a1.cos(), r_out * a1.sin()],
+            [r_in * a1.cos(), r_in * a1.sin()],
+        ];
+        parts.push(extrude(&quad, z_bottom, z_rim).transformed(&t));
+    }
+    parts
 }
 
 /// The crankcase: a chamfered side profile (x, z) extruded across y.
@@ -173,9 +214,9 @@ fn side_covers() -> TriMesh {
     let y = CRANKCASE_HALF_WIDTH_M;
     // Local z → −y: rotation about x by +90°; local z → +y: by −90°.
     let mut mesh =
-        cover(0.07, 0.036, 8).transformed(&(Isometry3::translation(-0.01, -y, 0.08) * rot_x(PI / 2.0)));
+        cover(0.07, 0.045, 8).transformed(&(Isometry3::translation(-0.01, -y, 0.08) * rot_x(PI / 2.0)));
     mesh.append(
-        &cover(0.062, 0.028, 6).transformed(&(Isometry3::translation(-0.075, y, 0.08) * rot_x(-PI / 2.0))),
+        &cover(0.062, 0.034, 6).transformed(&(Isometry3::translation(-0.075, y, 0.08) * rot_x(-PI / 2.0))),
     );
     mesh
 }
@@ -290,6 +331,36 @@ mod tests {
             .filter(|(p, n)| crankcase.contains_point(&(p + n * 1e-6)))
             .count();
         assert!(hidden > 0);
+    }
+
+    #[test]
+    fn collision_parts_keep_the_bore_open() {
+        let parts = engine_collision_parts();
+        assert!(parts.len() > PORT_COLLISION_WEDGES + 5);
+        let t = t_engine_port();
+        let axis_points = [t * Point3::new(0.0, 0.0, -0.001), t * Point3::new(0.0, 0.0, -PORT_DEPTH_M / 2.0)];
+        for part in &parts {
+            assert!(part.is_watertight() && part.signed_volume() > 0.0);
+            let (lo, hi) = part.aabb().unwrap();
+            for p in &axis_points {
+                assert!(!(0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]), "a part's box covers the bore axis");
+            }
+            for p in &part.vertices {
+                let q = t.inverse() * p;
+                let r = (q.x * q.x + q.y * q.y).sqrt();
+                assert!(
+                    !(r < PORT_RADIUS_M - 1e-9 && q.z > -PORT_DEPTH_M + 1e-9 && q.z < 0.0),
+                    "{q:?} in the bore"
+                );
+            }
+        }
+        // The wedge inner faces are tangent to the port radius: their midpoints sit on it.
+        let wedge = &parts[parts.len() - 1];
+        let q: Vec<_> = wedge.vertices.iter().map(|p| t.inverse() * p).collect();
+        let inner: Vec<_> =
+            q.iter().filter(|p| (p.x * p.x + p.y * p.y).sqrt() < PORT_RADIUS_M * 1.05).collect();
+        let mid = (inner[0].coords + inner[1].coords) / 2.0;
+        assert!(((mid.x * mid.x + mid.y * mid.y).sqrt() - PORT_RADIUS_M).abs() < 1e-9);
     }
 
     #[test]

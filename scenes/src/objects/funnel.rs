@@ -71,6 +71,13 @@ pub fn funnel_mesh() -> TriMesh {
     lathe(&profile, SEGMENTS)
 }
 
+/// Pieces for physics, funnel frame: one solid frustum per segment of the outer wall (rim band, cone,
+/// collar, taper, spout), each convex. The inside is filled: nothing enters the funnel in the task, and the
+/// whole funnel's hull would make the spout far too fat for the port.
+pub fn funnel_collision_parts() -> Vec<TriMesh> {
+    outer_profile().windows(2).map(|w| lathe(&[(0.0, w[0].1), w[0], w[1], (0.0, w[1].1)], 48)).collect()
+}
+
 /// `T_funnel_tip`: origin at the centre of the tip opening, z along the spout axis pointing out of the tip.
 pub fn t_funnel_tip() -> Isometry3<f64> {
     Isometry3::translation(0.0, 0.0, FUNNEL_HEIGHT_M)

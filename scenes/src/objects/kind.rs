@@ -136,6 +136,22 @@ impl ObjectKind {
         }
     }
 
+    /// Pieces for physics in the object frame: closed meshes whose convex hulls together approximate the
+    /// solid. The engine keeps its fill port open, the cap is plug + grip, the funnel a stack of frusta;
+    /// assembled objects give one piece per shell; the rest is one piece (the mesh itself).
+    pub fn collision_parts(&self) -> Vec<TriMesh> {
+        match self {
+            ObjectKind::Engine => engine::engine_collision_parts(),
+            ObjectKind::Cap => cap::cap_collision_parts(),
+            ObjectKind::Funnel => funnel::funnel_collision_parts(),
+            ObjectKind::Table | ObjectKind::Hammer { .. } => {
+                let mesh = self.mesh();
+                mesh.shells().iter().map(|s| mesh.submesh(s)).collect()
+            }
+            _ => vec![self.mesh()],
+        }
+    }
+
     /// The semantic class: the four task objects have their own; the table and clutter are background.
     pub fn class(&self) -> ObjectClass {
         match self {
@@ -203,6 +219,9 @@ mod tests {
             let mesh = kind.mesh();
             assert!(mesh.is_watertight(), "{name}");
             assert!(mesh.signed_volume() > 0.0, "{name}");
+            for part in kind.collision_parts() {
+                assert!(part.is_watertight() && part.signed_volume() > 0.0, "{name}");
+            }
             let p = kind.default_physics();
             assert!(p.mass_kg > 0.0 && p.friction > 0.0 && (0.0..=1.0).contains(&p.restitution), "{name}");
         }
