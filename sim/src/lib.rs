@@ -3,3 +3,4 @@
 //! - [`render`]: a CPU rasteriser of meshes placed in the world (depth, normals, labels, shaded colour).
 
 pub mod render;
+pub mod physics;

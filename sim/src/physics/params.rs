@@ -16,6 +16,11 @@ pub struct PhysicsParams {
     pub allowed_penetration_m: f64,
     /// Distance at which contacts are predicted before touching (m).
     pub contact_prediction_m: f64,
+    /// Natural frequency of the contact constraints (Hz); rapier's default (30 Hz, ζ = 10) lets a 60 N squeeze
+    /// push a 30 g cap millimetres into the pads, so contacts here are far stiffer.
+    pub contact_hz: f64,
+    /// Damping ratio of the contact constraints.
+    pub contact_damping_ratio: f64,
     /// Joint servo bandwidth (Hz): the stiffness of the arm's joint PD (per unit joint inertia).
     pub arm_servo_hz: f64,
     /// Joint servo damping ratio.
@@ -45,6 +50,8 @@ impl Default for PhysicsParams {
             solver_iterations: 4,
             allowed_penetration_m: 1e-4,
             contact_prediction_m: 1e-3,
+            contact_hz: 400.0,
+            contact_damping_ratio: 1.0,
             arm_servo_hz: 25.0,
             arm_damping_ratio: 1.0,
             arm_armature: 0.05,
@@ -61,7 +68,8 @@ impl Default for PhysicsParams {
 impl PhysicsParams {
     /// Checks ranges; the message names the field.
     pub fn validate(&self) -> Result<(), super::PhysicsError> {
-        let bad = |field: &str, v: f64| super::PhysicsError::Plan { message: format!("params.{field} = {v}") };
+        let bad =
+            |field: &str, v: f64| super::PhysicsError::Plan { message: format!("params.{field} = {v}") };
         if !(self.dt > 0.0 && self.dt <= 0.01) {
             return Err(bad("dt", self.dt));
         }

@@ -81,8 +81,8 @@ pub struct RobotBody {
     pub com: Vector3<f64>,
     /// Inertia about the centre of mass, in body-frame axes (kg·m²).
     pub inertia: Matrix3<f64>,
-    /// Collision pieces in the body frame.
-    pub collisions: Vec<ConvexPiece>,
+    /// Collision pieces in the body frame, each with the URDF link it came from.
+    pub collisions: Vec<(String, ConvexPiece)>,
     /// What the body is for.
     pub role: BodyRole,
 }
@@ -99,6 +99,9 @@ pub struct RobotSpec {
 /// Smallest mass and inertia given to bodies without (or with negligible) URDF inertials, so the multibody
 /// mass matrix stays well conditioned.
 const MIN_MASS: f64 = 0.01;
+
+/// Mass, centre of mass and inertia (about the centre, body axes) of one URDF inertial.
+type MassPart = (f64, Vector3<f64>, Matrix3<f64>);
 const MIN_INERTIA: f64 = 1e-6;
 
 impl RobotSpec {
@@ -112,8 +115,8 @@ impl RobotSpec {
         // Which body each link belongs to and its pose in that body.
         let mut link_body: Vec<(usize, Isometry3<f64>)> = Vec::with_capacity(links.len());
         let mut bodies: Vec<RobotBody> = Vec::new();
-        // Mass accumulators per body: (mass, Σ m c, list of (m, c, I_body_axes)).
-        let mut mass_parts: Vec<Vec<(f64, Vector3<f64>, Matrix3<f64>)>> = Vec::new();
+        // Mass parts per body: (m, c, I about c in body axes) of each URDF inertial.
+        let mut mass_parts: Vec<Vec<MassPart>> = Vec::new();
         let mut under_prismatic: Vec<bool> = Vec::with_capacity(links.len());
         for (li, link) in links.iter().enumerate() {
             let (body, t_body_link, prismatic_above) = match link.parent_joint {
@@ -172,7 +175,7 @@ impl RobotSpec {
                                 }),
                             };
                             let lim = joint.limits;
-                            if !(lim.lower <= lim.upper) {
+                            if lim.lower.is_nan() || lim.upper.is_nan() || lim.lower > lim.upper {
                                 return Err(err(format!("joint '{}' has lower > upper limit", joint.name)));
                             }
                             let is_finger = prismatic_above || kind == MovingJointKind::Prismatic;
@@ -223,7 +226,7 @@ impl RobotSpec {
                         continue;
                     }
                 };
-                b.collisions.push(ConvexPiece::new(t, geometry));
+                b.collisions.push((link.name.clone(), ConvexPiece::new(t, geometry)));
             }
             if let Some(inertial) = &link.inertial {
                 if inertial.mass < 0.0 || !inertial.mass.is_finite() {

@@ -64,14 +64,13 @@ impl ConvexPiece {
     }
 
     /// The rapier shape and its pose in the body frame. `None` for a degenerate hull.
-    pub(crate) fn to_rapier(&self) -> Option<(rapier3d_f64::math::Pose, SharedShape)> {
+    pub fn to_rapier(&self) -> Option<(rapier3d_f64::math::Pose, SharedShape)> {
         // parry's cylinders and their axis run along y; ours along z, so rotate y onto z.
         let y_to_z = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
         let (pose, shape) = match &self.geometry {
-            ConvexGeometry::Box { half_extents } => (
-                self.t_body_piece,
-                SharedShape::cuboid(half_extents.x, half_extents.y, half_extents.z),
-            ),
+            ConvexGeometry::Box { half_extents } => {
+                (self.t_body_piece, SharedShape::cuboid(half_extents.x, half_extents.y, half_extents.z))
+            }
             ConvexGeometry::Cylinder { radius, half_length } => {
                 (self.t_body_piece * y_to_z, SharedShape::cylinder(*half_length, *radius))
             }

@@ -39,6 +39,9 @@ pub struct SampleLayout {
     pub(crate) pixel_sample: Vec<u32>,
     /// Undistorted normalised coordinates (x/z, y/z) of each output pixel centre, in pixel order.
     pub(crate) pixel_xn: Vec<[f64; 2]>,
+    /// Bounding box `[u_min, v_min, u_max, v_max]` of the samples of each tile row (`tile * TILE + row`),
+    /// used to accept or reject whole rows of a large triangle with a few edge evaluations.
+    pub(crate) row_bounds: Vec<[f64; 4]>,
 }
 
 impl SampleLayout {
@@ -111,6 +114,14 @@ impl SampleLayout {
             sample_uv[at] = uv[pix];
             pixel_sample[pix] = at as u32;
         }
+        let n_rows = tiles_x * tiles_y * TILE;
+        let mut row_bounds = vec![[f64::MAX, f64::MAX, f64::MIN, f64::MIN]; n_rows];
+        for (r, b) in row_bounds.iter_mut().enumerate() {
+            for s in cell_start[r * TILE] as usize..cell_start[(r + 1) * TILE] as usize {
+                let [u, v] = sample_uv[s];
+                *b = [b[0].min(u), b[1].min(v), b[2].max(u), b[3].max(v)];
+            }
+        }
         Self {
             camera: *camera,
             cell_x0: x0,
@@ -123,6 +134,7 @@ impl SampleLayout {
             sample_uv,
             pixel_sample,
             pixel_xn,
+            row_bounds,
         }
     }
 

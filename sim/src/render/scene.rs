@@ -24,6 +24,26 @@ pub struct RenderItem {
     pub texture: Option<ItemTexture>,
     /// True for robot links (ground truth lists only the other items as objects).
     pub is_robot: bool,
+    /// Skip triangles facing away from the camera. Only correct for closed, outward-wound meshes (their back
+    /// faces are always hidden behind front faces); see [`is_closed`]. Open meshes (a funnel, a plane) need
+    /// `false` so that both sides render.
+    pub backface_culling: bool,
+}
+
+/// True when every edge of the mesh is shared by exactly two triangles that traverse it in opposite
+/// directions: a closed, consistently wound surface, for which back-face culling is safe.
+pub fn is_closed(mesh: &TriMesh) -> bool {
+    let mut edges: Vec<(u32, u32)> = Vec::with_capacity(mesh.triangles.len() * 3);
+    for t in &mesh.triangles {
+        for i in 0..3 {
+            edges.push((t[i], t[(i + 1) % 3]));
+        }
+    }
+    edges.sort_unstable();
+    if edges.windows(2).any(|w| w[0] == w[1]) {
+        return false; // an edge traversed twice in the same direction: inconsistent winding or non-manifold
+    }
+    edges.iter().all(|&(a, b)| edges.binary_search(&(b, a)).is_ok())
 }
 
 /// A procedural surface pattern, evaluated at the surface point in the item frame (so it moves with the item).
@@ -46,6 +66,23 @@ pub enum ItemTexture {
         /// Seed of the noise lattice.
         seed: u64,
     },
+    /// A grey image printed on a plane of the item (a calibration target): the surface point is projected
+    /// onto the plane through `origin_m` spanned by the unit vectors `u_axis` (image columns) and `v_axis`
+    /// (image rows), item frame; the image covers `size_m` = (along u, along v) metres from the origin, texel
+    /// (i, j) the square `[i, i+1) x [j, j+1)` of `size_m / image size`; bilinear sampling between texel
+    /// centres. Albedo = `color` x grey / 255; outside the image, `color`.
+    Planar {
+        /// The printed image (0 = black ink, 255 = white).
+        image: Arc<image::GrayImage>,
+        /// Item-frame position of the image's top-left corner (m).
+        origin_m: [f64; 3],
+        /// Item-frame unit direction of increasing column.
+        u_axis: [f64; 3],
+        /// Item-frame unit direction of increasing row.
+        v_axis: [f64; 3],
+        /// Printed size (m) along u and v.
+        size_m: [f64; 2],
+    },
 }
 
 impl ItemTexture {
@@ -62,6 +99,25 @@ impl ItemTexture {
             }
             ItemTexture::Noise { scale_m, amplitude, seed } => {
                 let f = 1.0 + amplitude * (2.0 * value_noise(p_item.coords / *scale_m, *seed) - 1.0);
+                [color[0] * f, color[1] * f, color[2] * f]
+            }
+            ItemTexture::Planar { image, origin_m, u_axis, v_axis, size_m } => {
+                let d = p_item.coords - Vector3::from(*origin_m);
+                let (w, h) = (image.width() as f64, image.height() as f64);
+                let s = d.dot(&Vector3::from(*u_axis)) / size_m[0] * w - 0.5;
+                let t = d.dot(&Vector3::from(*v_axis)) / size_m[1] * h - 0.5;
+                if !(s > -0.5 && t > -0.5 && s < w - 0.5 && t < h - 0.5) {
+                    return color;
+                }
+                let texel = |i: f64, j: f64| {
+                    let (i, j) = (i.clamp(0.0, w - 1.0) as u32, j.clamp(0.0, h - 1.0) as u32);
+                    image.get_pixel(i, j).0[0] as f32
+                };
+                let (i0, j0) = (s.floor(), t.floor());
+                let (fs, ft) = ((s - i0) as f32, (t - j0) as f32);
+                let g = (1.0 - ft) * ((1.0 - fs) * texel(i0, j0) + fs * texel(i0 + 1.0, j0))
+                    + ft * ((1.0 - fs) * texel(i0, j0 + 1.0) + fs * texel(i0 + 1.0, j0 + 1.0));
+                let f = g / 255.0;
                 [color[0] * f, color[1] * f, color[2] * f]
             }
         }

@@ -2,12 +2,12 @@
 
 use std::sync::{Arc, Mutex, OnceLock};
 
-use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 use robots::CameraModel;
 
 use super::layout::SampleLayout;
-use super::raster::{rasterise, setup_triangles, SetupInput, NO_PRIM};
+use super::raster::{project_vertices, rasterise, setup_triangles, SetupInput, TriSetup, NONE};
 use super::scene::RenderScene;
 
 /// Item index of a pixel that sees nothing.
@@ -119,12 +119,6 @@ pub fn render_view(
     render_view_with_layout(scene, &layout, t_world_camera, opts)
 }
 
-/// Per item: the transform into the camera frame.
-struct ItemInCamera {
-    r_camera_item: Matrix3<f64>,
-    t_camera_item: Vector3<f64>,
-}
-
 /// [`render_view`] with an explicit sample layout (for callers that manage their own cache).
 pub fn render_view_with_layout(
     scene: &RenderScene,
@@ -132,57 +126,58 @@ pub fn render_view_with_layout(
     t_world_camera: &Isometry3<f64>,
     opts: &RenderOptions,
 ) -> ViewBuffers {
+    let t0 = std::time::Instant::now();
     let t_camera_world = t_world_camera.inverse();
-    let placed: Vec<ItemInCamera> = scene
-        .items
-        .iter()
-        .map(|it| {
-            let t = t_camera_world * it.t_world_item;
-            ItemInCamera {
-                r_camera_item: *t.rotation.to_rotation_matrix().matrix(),
-                t_camera_item: t.translation.vector,
-            }
-        })
-        .collect();
+    let t_camera_item: Vec<Isometry3<f64>> =
+        scene.items.iter().map(|it| t_camera_world * it.t_world_item).collect();
     let verts_camera: Vec<Vec<Point3<f64>>> = scene
         .items
         .par_iter()
-        .zip(placed.par_iter())
-        .map(|(it, pc)| {
-            it.mesh
-                .vertices
-                .iter()
-                .map(|p| Point3::from(pc.r_camera_item * p.coords + pc.t_camera_item))
-                .collect()
+        .zip(t_camera_item.par_iter())
+        .map(|(it, t)| {
+            let r = *t.rotation.to_rotation_matrix().matrix();
+            let o = t.translation.vector;
+            it.mesh.vertices.iter().map(|p| Point3::from(r * p.coords + o)).collect()
         })
         .collect();
-    let mut prim_offsets = Vec::with_capacity(scene.items.len() + 1);
-    let mut acc = 0u32;
-    for it in &scene.items {
-        prim_offsets.push(acc);
-        acc += it.mesh.triangles.len() as u32;
-    }
-    prim_offsets.push(acc);
+    let verts_pixel: Vec<Vec<[f64; 2]>> =
+        verts_camera.par_iter().map(|v| project_vertices(v, layout)).collect();
     let input = SetupInput {
         verts_camera: &verts_camera,
+        verts_pixel: &verts_pixel,
         triangles: scene.items.iter().map(|it| it.mesh.triangles.as_slice()).collect(),
-        prim_offsets: &prim_offsets,
+        cull_back: scene.items.iter().map(|it| it.backface_culling).collect(),
         near_m: opts.near_m,
     };
+    let t1 = std::time::Instant::now();
     let setups = setup_triangles(&input, layout);
-    let (_inv_z, prim) = rasterise(&setups, layout, opts.far_m);
-    resolve(scene, layout, t_world_camera, &placed, &prim_offsets, &prim, opts)
+    let t2 = std::time::Instant::now();
+    let winner = rasterise(&setups, layout, opts.far_m);
+    let t3 = std::time::Instant::now();
+    let r = resolve(scene, layout, t_world_camera, &t_camera_item, &setups, &winner, opts);
+    let t4 = std::time::Instant::now();
+    if std::env::var("SIM_PROF").is_ok() {
+        eprintln!(
+            "PROF xf {:?} setup {:?} raster {:?} resolve {:?} n={}",
+            t1 - t0,
+            t2 - t1,
+            t3 - t2,
+            t4 - t3,
+            setups.len()
+        );
+    }
+    r
 }
 
-/// Turns the winning primitive of each sample into pixel outputs: exact f64 depth from the triangle's plane
-/// along the pixel's ray, the normal, labels and shading.
+/// Turns the winning triangle of each sample into pixel outputs: f64 depth from the triangle's plane along
+/// the pixel's ray, the normal, labels and shading.
 fn resolve(
     scene: &RenderScene,
     layout: &SampleLayout,
     t_world_camera: &Isometry3<f64>,
-    placed: &[ItemInCamera],
-    prim_offsets: &[u32],
-    prim: &[u32],
+    t_camera_item: &[Isometry3<f64>],
+    setups: &[TriSetup],
+    winner: &[u32],
     opts: &RenderOptions,
 ) -> ViewBuffers {
     let k = layout.camera.intrinsics;
@@ -194,13 +189,19 @@ fn resolve(
     let mut item = vec![NO_ITEM; n];
     let mut normal_camera = if opts.normals { vec![[0.0f32; 3]; n] } else { Vec::new() };
     let mut rgb = if opts.shading { vec![scene.background_rgb; n] } else { Vec::new() };
-    let r_world_camera = *t_world_camera.rotation.to_rotation_matrix().matrix();
-    let lights: Vec<(Vector3<f64>, [f32; 3])> = scene
+    let r_world_camera = t_world_camera.rotation;
+    let pinhole = layout.camera.distortion.is_zero();
+    let lights: Vec<(Vector3<f32>, [f32; 3])> = scene
         .lights
         .iter()
         .map(|l| {
             let d = l.direction_world.try_normalize(1e-12).unwrap_or(Vector3::z());
-            (-d, [l.color[0] * l.intensity, l.color[1] * l.intensity, l.color[2] * l.intensity])
+            // Light direction in the camera frame, pointing towards the light.
+            let to_light = -(r_world_camera.inverse() * d);
+            (
+                to_light.cast::<f32>(),
+                [l.color[0] * l.intensity, l.color[1] * l.intensity, l.color[2] * l.intensity],
+            )
         })
         .collect();
     let normal_rows: Vec<Option<&mut [[f32; 3]]>> = if opts.normals {
@@ -221,49 +222,37 @@ fn resolve(
         .for_each(|(v, (((((depth, class), inst), items), mut normals), mut colours))| {
             for u in 0..w {
                 let pix = v * w + u;
-                let p = prim[layout.pixel_sample[pix] as usize];
-                if p == NO_PRIM {
+                let s = layout.pixel_sample[pix] as usize;
+                let win = winner[s];
+                if win == NONE {
                     continue;
                 }
-                let ii = prim_offsets.partition_point(|&o| o <= p) - 1;
+                let t = &setups[win as usize];
+                let [su, sv] = if pinhole { [u as f64, v as f64] } else { layout.sample_uv[s] };
+                let z = 1.0 / (t.pa * su + t.pb * sv + t.pc);
+                let ii = t.item as usize;
                 let it = &scene.items[ii];
-                let pc = &placed[ii];
-                let tri = it.mesh.triangles[(p - prim_offsets[ii]) as usize];
-                let a = it.mesh.vertices[tri[0] as usize];
-                let b = it.mesh.vertices[tri[1] as usize];
-                let c = it.mesh.vertices[tri[2] as usize];
-                let n_item = (b - a).cross(&(c - a));
-                let n_cam = pc.r_camera_item * n_item;
-                let d = n_cam.dot(&(pc.r_camera_item * a.coords + pc.t_camera_item));
-                let [xn, yn] = layout.pixel_xn[pix];
-                let ray = Vector3::new(xn, yn, 1.0);
-                let denom = n_cam.dot(&ray);
-                let z = d / denom;
-                if !(z.is_finite() && z > 0.0) {
-                    continue; // grazing to within rounding: treat as a miss rather than report garbage
-                }
                 depth[u] = z as f32;
                 class[u] = it.class_id;
                 inst[u] = it.instance_id;
-                items[u] = ii as u32;
-                let mut unit = n_cam.try_normalize(0.0).unwrap_or(Vector3::z());
-                if unit.dot(&ray) > 0.0 {
-                    unit = -unit;
-                }
+                items[u] = t.item;
                 if let Some(nr) = normals.as_deref_mut() {
-                    nr[u] = [unit.x as f32, unit.y as f32, unit.z as f32];
+                    nr[u] = t.normal_camera;
                 }
                 if let Some(cr) = colours.as_deref_mut() {
-                    let p_cam = ray * z;
-                    let p_item = Point3::from(pc.r_camera_item.transpose() * (p_cam - pc.t_camera_item));
                     let albedo = match &it.texture {
-                        Some(tex) => tex.albedo(it.color, &p_item),
+                        Some(tex) => {
+                            let [xn, yn] = layout.pixel_xn[pix];
+                            let p_item =
+                                t_camera_item[ii].inverse_transform_point(&Point3::new(xn * z, yn * z, z));
+                            tex.albedo(it.color, &p_item)
+                        }
                         None => it.color,
                     };
-                    let n_world = r_world_camera * unit;
+                    let nc = Vector3::from(t.normal_camera);
                     let mut e = [scene.ambient; 3];
                     for (to_light, col) in &lights {
-                        let lambert = n_world.dot(to_light).max(0.0) as f32;
+                        let lambert = nc.dot(to_light).max(0.0);
                         for ch in 0..3 {
                             e[ch] += lambert * col[ch];
                         }

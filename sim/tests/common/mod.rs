@@ -99,13 +99,14 @@ pub fn item(
 ) -> RenderItem {
     RenderItem {
         name: name.to_string(),
-        mesh: Arc::new(mesh),
+        mesh: Arc::new(mesh.clone()),
         t_world_item,
         class_id,
         instance_id,
         color: [0.6, 0.5, 0.4],
         texture: None,
         is_robot: false,
+        backface_culling: sim::render::is_closed(&mesh),
     }
 }
 

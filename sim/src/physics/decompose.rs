@@ -1,0 +1,142 @@
+//! Convex decompositions of the scene objects, made from their known geometry (the constants and frames the
+//! `scenes` crate builds its meshes from), so that the millimetre clearances of the task survive:
+//!
+//! - engine: crankcase (hull of the mesh below the crankcase top), barrel and head (hull of the mesh in
+//!   front of the filler neck), the neck's flared foot below the bore floor (a hull of rings), and the bore
+//!   wall as a ring of boxes whose inner faces are tangent to the 11.5 mm port radius;
+//! - cap: the plug and the knurled grip as two cylinders;
+//! - funnel: the bowl as a thin conical shell of wedges, the collar, taper and spout as solid pieces (their
+//!   outer surfaces are what touches anything);
+//! - table: its top slab; everything else: the hull of its mesh.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use scenes::objects::{cap, engine, funnel, table, ObjectKind};
+
+use super::objects::{bore_ring, conical_shell, hull_piece};
+use super::shapes::{ConvexGeometry, ConvexPiece};
+
+/// Boxes around the fill-port bore.
+pub const PORT_RING_SEGMENTS: usize = 32;
+/// Wedges of the funnel's conical bowl.
+pub const FUNNEL_BOWL_SEGMENTS: usize = 16;
+
+/// Rings of a solid of revolution about z: hull of circles (r, z) with `segments` points each.
+fn revolved_hull(t: &Isometry3<f64>, rings: &[(f64, f64)], segments: usize) -> ConvexPiece {
+    let mut points = Vec::with_capacity(rings.len() * segments);
+    for &(r, z) in rings {
+        for i in 0..segments {
+            let a = 2.0 * std::f64::consts::PI * i as f64 / segments as f64;
+            points.push(Point3::new(r * a.cos(), r * a.sin(), z));
+        }
+    }
+    ConvexPiece::new(*t, ConvexGeometry::Hull { points })
+}
+
+fn cylinder_z(z0: f64, z1: f64, radius: f64) -> ConvexPiece {
+    ConvexPiece::new(
+        Isometry3::translation(0.0, 0.0, 0.5 * (z0 + z1)),
+        ConvexGeometry::Cylinder { radius, half_length: 0.5 * (z1 - z0) },
+    )
+}
+
+/// Convex pieces of an object of `kind`, in the object frame.
+pub fn pieces_for(kind: &ObjectKind) -> Vec<ConvexPiece> {
+    match kind {
+        ObjectKind::Engine => engine_pieces(),
+        ObjectKind::Cap => cap_pieces(),
+        ObjectKind::Funnel => funnel_pieces(),
+        ObjectKind::Table => {
+            let [sx, sy, sz] = table::TABLE_TOP_SIZE_M;
+            vec![ConvexPiece::new(
+                Isometry3::translation(0.0, 0.0, table::TABLE_HEIGHT_M - 0.5 * sz),
+                ConvexGeometry::Box { half_extents: Vector3::new(0.5 * sx, 0.5 * sy, 0.5 * sz) },
+            )]
+        }
+        other => vec![hull_piece(&other.mesh())],
+    }
+}
+
+/// The engine (engine frame).
+pub fn engine_pieces() -> Vec<ConvexPiece> {
+    let mesh = engine::engine_mesh();
+    let t_port = engine::t_engine_port();
+    let port = t_port.translation.vector;
+    // The crankcase top is 50 mm below the rim; the neck rises from 5 mm below that.
+    let crankcase_top = port.z - 0.050;
+    let mut pieces = Vec::new();
+    let below: Vec<Point3<f64>> =
+        mesh.vertices.iter().filter(|p| p.z <= crankcase_top + 1e-6).copied().collect();
+    pieces.push(ConvexPiece::new(Isometry3::identity(), ConvexGeometry::Hull { points: below }));
+    // Everything above the crankcase in front of the neck (a half-space, so the hull stays clear of the port).
+    let front: Vec<Point3<f64>> =
+        mesh.vertices.iter().filter(|p| p.z > crankcase_top + 1e-6 && p.x > port.x + 0.03).copied().collect();
+    if front.len() >= 4 {
+        pieces.push(ConvexPiece::new(Isometry3::identity(), ConvexGeometry::Hull { points: front }));
+    }
+    // The neck: solid foot from its base up to the bore floor, then the bore wall.
+    let z_base = crankcase_top - 0.005;
+    let floor = port.z - engine::PORT_DEPTH_M;
+    let foot = [
+        (0.024, z_base),
+        (0.024, z_base + 0.005),
+        (0.020, z_base + 0.008),
+        (0.016, z_base + 0.012),
+        (0.0158, floor),
+    ];
+    pieces.push(revolved_hull(&Isometry3::translation(port.x, port.y, 0.0), &foot, 48));
+    let outer = 0.0155;
+    pieces.extend(bore_ring(&t_port, engine::PORT_RADIUS_M, outer, engine::PORT_DEPTH_M, PORT_RING_SEGMENTS));
+    pieces
+}
+
+/// The cap (cap frame: origin on the seating face, plug below, grip above).
+pub fn cap_pieces() -> Vec<ConvexPiece> {
+    vec![
+        cylinder_z(-cap::CAP_PLUG_LENGTH_M, 0.0, cap::CAP_PLUG_RADIUS_M),
+        cylinder_z(0.0, cap::CAP_GRIP_HEIGHT_M, cap::CAP_GRIP_RADIUS_M),
+    ]
+}
+
+/// The funnel (funnel frame: rim on z = 0, tip up at [`funnel::FUNNEL_HEIGHT_M`]).
+pub fn funnel_pieces() -> Vec<ConvexPiece> {
+    let w = funnel::FUNNEL_WALL_M;
+    let rim = funnel::FUNNEL_RIM_RADIUS_M;
+    let collar = funnel::FUNNEL_COLLAR_RADIUS_M;
+    let tip = funnel::FUNNEL_TIP_OUTER_RADIUS_M;
+    let id = Isometry3::identity();
+    let mut pieces = Vec::new();
+    // Rim band and bowl as thin shells (inner surface offset inwards by the wall).
+    pieces.extend(conical_shell(&id, (0.0, rim - w), (0.008, rim - w), w, FUNNEL_BOWL_SEGMENTS));
+    pieces.extend(conical_shell(&id, (0.008, rim - w), (0.078, collar - w), w, FUNNEL_BOWL_SEGMENTS));
+    pieces.push(cylinder_z(0.078, 0.108, collar));
+    pieces.push(revolved_hull(&id, &[(collar, 0.108), (0.0105, 0.118)], 48));
+    pieces.push(revolved_hull(&id, &[(0.0105, 0.118), (tip, funnel::FUNNEL_HEIGHT_M)], 48));
+    pieces
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn port_bore_is_free_to_its_radius_and_walled_beyond() {
+        let pieces = engine_pieces();
+        let t_port = engine::t_engine_port();
+        // A point inside the bore (r < 11.5 mm, 10 mm deep) is outside every piece; one in the wall is inside one.
+        let inside = |p: Point3<f64>| {
+            pieces.iter().any(|piece| {
+                let (pose, shape) = piece.to_rapier().unwrap();
+                let q = super::super::convert::point_to_rapier(&p);
+                shape.contains_point(&pose, q)
+            })
+        };
+        for k in 0..36 {
+            let a = k as f64 * 10f64.to_radians();
+            let free = t_port * Point3::new(0.01145 * a.cos(), 0.01145 * a.sin(), -0.010);
+            assert!(!inside(free), "bore blocked at angle {k}0°");
+            let wall = t_port * Point3::new(0.0135 * a.cos(), 0.0135 * a.sin(), -0.010);
+            assert!(inside(wall), "no wall at angle {k}0°");
+        }
+        assert!(inside(t_port * Point3::new(0.0, 0.0, -engine::PORT_DEPTH_M - 0.002)), "no bore floor");
+    }
+}

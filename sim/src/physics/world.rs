@@ -1,0 +1,842 @@
+//! The rapier world: the robot as a multibody with joint servos and a force-limited gripper, the objects as
+//! rigid bodies, contact-force bookkeeping, and snapshots for save/restore.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use rapier3d_f64::dynamics::{
+    GenericJointBuilder, JointAxesMask, JointAxis, MotorModel, MultibodyDofCoupling, MultibodyJointHandle,
+    RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
+};
+use rapier3d_f64::geometry::{
+    ColliderBuilder, ColliderHandle, Group, InteractionGroups, InteractionTestMode,
+};
+use rapier3d_f64::parry::mass_properties::MassProperties;
+use rapier3d_f64::pipeline::PhysicsWorld as RapierWorld;
+use scenes::ObjectClass;
+use serde::{Deserialize, Serialize};
+
+use super::convert::{iso_from_rapier, iso_to_rapier, mat3_to_rapier, vec_from_rapier, vec_to_rapier};
+use super::error::PhysicsError;
+use super::objects::ObjectSpec;
+use super::params::PhysicsParams;
+use super::plan::{ControlPlan, GripperAction};
+use super::robot::{BodyRole, MovingJointKind, RobotSpec};
+
+/// Everything a world is built from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorldSpec {
+    /// The robot's bodies and joints.
+    pub robot: RobotSpec,
+    /// Pose of the robot's root body in the world (`T_world_root`).
+    pub t_world_robot: Isometry3<f64>,
+    /// Initial joint positions by joint name (rad or m); joints not listed start at 0 (clamped to limits).
+    pub initial_positions: Vec<(String, f64)>,
+    /// URDF links whose collision pieces are finger pads (pad friction, grasp bookkeeping).
+    pub pad_links: Vec<String>,
+    /// The objects (static ones such as the table included).
+    pub objects: Vec<ObjectSpec>,
+    /// Add a floor plane at z = 0.
+    pub floor: bool,
+}
+
+/// Who owns a collider.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum OwnerKind {
+    /// The floor plane.
+    Floor,
+    /// A robot link (by URDF link name); `pad` for finger pads.
+    Robot {
+        /// Index of the robot body.
+        body: usize,
+        /// A finger pad.
+        pad: bool,
+    },
+    /// A scene object, by index in the world's object list.
+    Object(usize),
+}
+
+/// A named owner of colliders; contacts are reported between owners.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Owner {
+    /// URDF link name, object name or "floor".
+    pub name: String,
+    /// What it is.
+    pub kind: OwnerKind,
+}
+
+/// Contact statistics of one pair of owners over the run.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PairStats {
+    /// Largest total normal contact force seen in one step (N).
+    pub peak_force_n: f64,
+    /// First time the pair was in contact (s).
+    pub first_s: f64,
+    /// Last time the pair was in contact (s).
+    pub last_s: f64,
+}
+
+/// A contact between two owners in the last step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContactNow {
+    /// First owner (index into [`PhysicsWorld::owners`]).
+    pub a: usize,
+    /// Second owner.
+    pub b: usize,
+    /// Total normal force (N).
+    pub force_n: f64,
+}
+
+/// An object in the world.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObjectEntry {
+    /// Name.
+    pub name: String,
+    /// Class.
+    pub class: ObjectClass,
+    /// Fixed in the world.
+    pub is_static: bool,
+    /// Its body.
+    pub body: RigidBodyHandle,
+    /// Pose at construction (`T_world_object`).
+    pub t_world_object_initial: Isometry3<f64>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct GripperHandles {
+    /// Robot body moved by the actuated finger joint.
+    leader: usize,
+    /// Robot body of the mimic finger.
+    follower: Option<usize>,
+    lower: f64,
+    upper: f64,
+}
+
+/// Controller state (part of snapshots).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct ControllerState {
+    plan: Option<ControlPlan>,
+    /// For each plan joint, the index into `arm_joints`.
+    plan_to_arm: Vec<usize>,
+    /// Held targets of the arm joints when no plan covers them (rad).
+    hold_q: Vec<f64>,
+    /// Gripper command when no plan event applies yet.
+    gripper_default: GripperAction,
+}
+
+/// A saved world state; [`PhysicsWorld::restore`] brings it back bit for bit.
+#[derive(Clone, Serialize, Deserialize)]
+pub struct WorldSnapshot {
+    bodies: rapier3d_f64::dynamics::RigidBodySet,
+    colliders: rapier3d_f64::geometry::ColliderSet,
+    impulse_joints: rapier3d_f64::dynamics::ImpulseJointSet,
+    multibody_joints: rapier3d_f64::dynamics::MultibodyJointSet,
+    islands: rapier3d_f64::dynamics::IslandManager,
+    broad_phase: rapier3d_f64::geometry::DefaultBroadPhase,
+    narrow_phase: rapier3d_f64::geometry::NarrowPhase,
+    time_s: f64,
+    steps: u64,
+    ctrl: ControllerState,
+    pair_stats: BTreeMap<(usize, usize), PairStats>,
+}
+
+/// The physics world of one trial.
+pub struct PhysicsWorld {
+    rapier: RapierWorld,
+    params: PhysicsParams,
+    robot: RobotSpec,
+    robot_bodies: Vec<RigidBodyHandle>,
+    robot_joints: Vec<Option<MultibodyJointHandle>>,
+    /// Robot bodies of the arm joints (revolute, not mimic), in spec order.
+    arm_joints: Vec<usize>,
+    gripper: Option<GripperHandles>,
+    objects: Vec<ObjectEntry>,
+    owners: Vec<Owner>,
+    ctrl: ControllerState,
+    time_s: f64,
+    steps: u64,
+    pair_stats: BTreeMap<(usize, usize), PairStats>,
+    contacts_now: Vec<ContactNow>,
+    q_buf: Vec<f64>,
+    qd_buf: Vec<f64>,
+}
+
+const G_ROBOT: Group = Group::GROUP_1;
+const G_OBJECT: Group = Group::GROUP_2;
+const G_STATIC: Group = Group::GROUP_3;
+
+fn groups(member: Group, filter: Group) -> InteractionGroups {
+    InteractionGroups::new(member, filter, InteractionTestMode::And)
+}
+
+/// Rotation taking the x axis onto `axis` (rapier's joints move along/about their frame's x).
+fn x_to(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&Vector3::x(), axis)
+        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI))
+}
+
+impl PhysicsWorld {
+    /// Builds the world. Errors name the robot body, joint or object at fault.
+    pub fn new(spec: &WorldSpec, params: PhysicsParams) -> Result<Self, PhysicsError> {
+        params.validate()?;
+        let robot_err = |message: String| PhysicsError::Robot { robot: spec.robot.name.clone(), message };
+        let mut rapier = RapierWorld::new();
+        rapier.gravity = rapier3d_f64::math::Vector::new(0.0, 0.0, params.gravity_z);
+        {
+            let ip = &mut rapier.integration_parameters;
+            ip.dt = params.dt;
+            ip.num_solver_iterations = params.solver_iterations;
+            // Tolerances in metres: with length_unit = 1 the normalised values are absolute.
+            ip.length_unit = 1.0;
+            ip.normalized_allowed_linear_error = params.allowed_penetration_m;
+            ip.normalized_prediction_distance = params.contact_prediction_m;
+            ip.normalized_max_corrective_velocity = 0.2;
+            ip.min_ccd_dt = params.dt / 100.0;
+            ip.contact_softness = SpringCoefficients::new(params.contact_hz, params.contact_damping_ratio);
+            ip.static_contact_softness =
+                SpringCoefficients::new(2.0 * params.contact_hz, params.contact_damping_ratio);
+        }
+        let mut owners: Vec<Owner> = Vec::new();
+
+        // --- robot ---
+        let bodies_spec = &spec.robot.bodies;
+        if bodies_spec.is_empty() {
+            return Err(robot_err("no bodies".into()));
+        }
+        let mut initial = vec![0.0; bodies_spec.len()];
+        for (name, value) in &spec.initial_positions {
+            let b = spec
+                .robot
+                .body_of_joint(name)
+                .ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: name.clone() })?;
+            initial[b] = *value;
+        }
+        // Mimic joints follow their leader.
+        for (b, body) in bodies_spec.iter().enumerate() {
+            if let Some(j) = &body.joint {
+                if let Some(m) = &j.mimic {
+                    let l = spec
+                        .robot
+                        .body_of_joint(&m.leader)
+                        .ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: m.leader.clone() })?;
+                    initial[b] = m.multiplier * initial[l] + m.offset;
+                }
+                initial[b] = initial[b].clamp(j.lower, j.upper);
+            }
+        }
+        // Forward kinematics of the spec for the initial body poses.
+        let mut t_world_body: Vec<Isometry3<f64>> = Vec::with_capacity(bodies_spec.len());
+        for (b, body) in bodies_spec.iter().enumerate() {
+            let t = match (body.parent, &body.joint) {
+                (None, _) => spec.t_world_robot,
+                (Some(p), Some(j)) => {
+                    let motion = match j.kind {
+                        MovingJointKind::Revolute => Isometry3::from_parts(
+                            Default::default(),
+                            UnitQuaternion::from_axis_angle(&j.axis, initial[b]),
+                        ),
+                        MovingJointKind::Prismatic => Isometry3::translation(
+                            j.axis.x * initial[b],
+                            j.axis.y * initial[b],
+                            j.axis.z * initial[b],
+                        ),
+                    };
+                    t_world_body[p] * j.t_parent_joint * motion
+                }
+                (Some(_), None) => {
+                    return Err(robot_err(format!("body '{}' has a parent but no joint", body.name)))
+                }
+            };
+            t_world_body.push(t);
+        }
+        let mut robot_bodies = Vec::with_capacity(bodies_spec.len());
+        let mut robot_joints = Vec::with_capacity(bodies_spec.len());
+        for (b, body) in bodies_spec.iter().enumerate() {
+            let builder =
+                if body.parent.is_none() { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
+            let mprops = MassProperties::with_inertia_matrix(
+                vec_to_rapier(&body.com),
+                body.mass,
+                mat3_to_rapier(&body.inertia),
+            );
+            let gravity_scale = if params.gravity_compensation { 0.0 } else { 1.0 };
+            let rb = builder
+                .pose(iso_to_rapier(&t_world_body[b]))
+                .additional_mass_properties(mprops)
+                .gravity_scale(gravity_scale)
+                .can_sleep(false)
+                .build();
+            let h = rapier.bodies.insert(rb);
+            robot_bodies.push(h);
+            // Colliders, one owner per URDF link.
+            for (link, piece) in &body.collisions {
+                let pad = spec.pad_links.iter().any(|p| p == link);
+                let owner = match owners.iter().position(|o| o.name == *link) {
+                    Some(i) => i,
+                    None => {
+                        owners.push(Owner { name: link.clone(), kind: OwnerKind::Robot { body: b, pad } });
+                        owners.len() - 1
+                    }
+                };
+                let Some((pose, shape)) = piece.to_rapier() else {
+                    return Err(robot_err(format!("link '{link}': degenerate collision hull")));
+                };
+                let friction = if pad { params.pad_friction } else { params.robot_friction };
+                let c = ColliderBuilder::new(shape)
+                    .position(pose)
+                    .density(0.0)
+                    .friction(friction)
+                    .restitution(0.0)
+                    .collision_groups(groups(G_ROBOT, G_OBJECT | G_STATIC))
+                    .user_data(owner as u128)
+                    .build();
+                rapier.colliders.insert_with_parent(c, h, &mut rapier.bodies);
+            }
+            let joint_handle = match (&body.joint, body.parent) {
+                (Some(j), Some(p)) => {
+                    let r = x_to(&j.axis);
+                    let frame1 = j.t_parent_joint * r;
+                    let frame2 = Isometry3::from_parts(Default::default(), r);
+                    let (locked, axis) = match j.kind {
+                        MovingJointKind::Revolute => (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX),
+                        MovingJointKind::Prismatic => (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX),
+                    };
+                    let mut gj = GenericJointBuilder::new(locked)
+                        .local_frame1(iso_to_rapier(&frame1))
+                        .local_frame2(iso_to_rapier(&frame2))
+                        .contacts_enabled(false);
+                    if j.lower.is_finite() && j.upper.is_finite() {
+                        gj = gj.limits(axis, [j.lower, j.upper]);
+                    }
+                    let handle = rapier
+                        .multibody_joints
+                        .insert(robot_bodies[p], h, gj.build(), true)
+                        .ok_or_else(|| robot_err(format!("joint '{}' would close a loop", j.name)))?;
+                    Some(handle)
+                }
+                _ => None,
+            };
+            robot_joints.push(joint_handle);
+        }
+        // Classify the joints and set the initial coordinates, armature and the finger coupling.
+        let mut arm_joints = Vec::new();
+        let mut gripper: Option<GripperHandles> = None;
+        for (b, body) in bodies_spec.iter().enumerate() {
+            if let Some(j) = &body.joint {
+                match (j.kind, &j.mimic) {
+                    (MovingJointKind::Revolute, None) => arm_joints.push(b),
+                    (MovingJointKind::Prismatic, None) if gripper.is_none() => {
+                        gripper =
+                            Some(GripperHandles { leader: b, follower: None, lower: j.lower, upper: j.upper })
+                    }
+                    (MovingJointKind::Prismatic, Some(_)) => {}
+                    _ => return Err(robot_err(format!("joint '{}': unsupported joint arrangement", j.name))),
+                }
+            }
+        }
+        if let Some(g) = gripper.as_mut() {
+            let leader_name =
+                &bodies_spec[g.leader].joint.as_ref().map(|j| j.name.clone()).unwrap_or_default();
+            g.follower = bodies_spec.iter().position(|b| {
+                b.joint.as_ref().and_then(|j| j.mimic.as_ref()).is_some_and(|m| &m.leader == leader_name)
+            });
+        }
+        if let Some(first) = robot_joints.iter().flatten().next().copied() {
+            let (mb, _) =
+                rapier.multibody_joints.get_mut(first).ok_or_else(|| robot_err("no multibody".into()))?;
+            let mut disp = vec![0.0; mb.ndofs()];
+            let link_of = |mbj: &rapier3d_f64::dynamics::MultibodyJointSet, h: RigidBodyHandle| {
+                mbj.rigid_body_link(h).map(|l| l.id)
+            };
+            let ids: Vec<Option<usize>> =
+                robot_bodies.iter().map(|h| link_of(&rapier.multibody_joints, *h)).collect();
+            let (mb, _) =
+                rapier.multibody_joints.get_mut(first).ok_or_else(|| robot_err("no multibody".into()))?;
+            for (b, body) in bodies_spec.iter().enumerate() {
+                let (Some(_), Some(id)) = (&body.joint, ids[b]) else { continue };
+                let Some(link) = mb.link(id) else { continue };
+                let a = link.assembly_id();
+                disp[a] = initial[b];
+                if arm_joints.contains(&b) {
+                    mb.armature_mut()[a] = params.arm_armature;
+                }
+            }
+            mb.apply_displacements(&disp);
+            if let Some(g) = &gripper {
+                if let (Some(f), Some(l1), Some(l2)) =
+                    (g.follower, ids[g.leader], ids.get(g.follower.unwrap_or(0)).copied().flatten())
+                {
+                    let m = bodies_spec[f].joint.as_ref().and_then(|j| j.mimic.clone()).unwrap_or(
+                        super::robot::MimicSpec { leader: String::new(), multiplier: 1.0, offset: 0.0 },
+                    );
+                    mb.add_dof_coupling(MultibodyDofCoupling {
+                        link1: l1,
+                        dof1: 0,
+                        axis1: 0,
+                        link2: l2,
+                        dof2: 0,
+                        axis2: 0,
+                        coeff: m.multiplier,
+                        offset: m.offset,
+                    });
+                }
+            }
+            mb.forward_kinematics(&rapier.bodies, false);
+            mb.update_rigid_bodies(&mut rapier.bodies, false);
+        }
+
+        // --- objects ---
+        let mut objects = Vec::with_capacity(spec.objects.len());
+        for (i, o) in spec.objects.iter().enumerate() {
+            o.validate()?;
+            let owner = owners.len();
+            owners.push(Owner { name: o.name.clone(), kind: OwnerKind::Object(i) });
+            let builder = if o.is_static { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
+            let h =
+                rapier.bodies.insert(builder.pose(iso_to_rapier(&o.t_world_object)).can_sleep(false).build());
+            let volume: f64 = o.pieces.iter().map(|p| p.volume()).sum();
+            let density = if o.is_static || volume <= 0.0 { 0.0 } else { o.mass_kg / volume };
+            let (member, filter) = if o.is_static {
+                (G_STATIC, G_ROBOT | G_OBJECT)
+            } else {
+                (G_OBJECT, G_ROBOT | G_OBJECT | G_STATIC)
+            };
+            for p in &o.pieces {
+                let (pose, shape) = p.to_rapier().ok_or_else(|| PhysicsError::Object {
+                    object: o.name.clone(),
+                    message: "degenerate convex piece".into(),
+                })?;
+                let c = ColliderBuilder::new(shape)
+                    .position(pose)
+                    .density(density)
+                    .friction(o.friction)
+                    .restitution(o.restitution)
+                    .collision_groups(groups(member, filter))
+                    .user_data(owner as u128)
+                    .build();
+                rapier.colliders.insert_with_parent(c, h, &mut rapier.bodies);
+            }
+            objects.push(ObjectEntry {
+                name: o.name.clone(),
+                class: o.class,
+                is_static: o.is_static,
+                body: h,
+                t_world_object_initial: o.t_world_object,
+            });
+        }
+        if spec.floor {
+            let owner = owners.len();
+            owners.push(Owner { name: "floor".into(), kind: OwnerKind::Floor });
+            // A thick slab whose top face is the plane z = 0.
+            let h = rapier.bodies.insert(
+                RigidBodyBuilder::fixed()
+                    .translation(rapier3d_f64::math::Vector::new(0.0, 0.0, -0.5))
+                    .build(),
+            );
+            let c = ColliderBuilder::cuboid(20.0, 20.0, 0.5)
+                .friction(params.floor_friction)
+                .collision_groups(groups(G_STATIC, G_ROBOT | G_OBJECT))
+                .user_data(owner as u128)
+                .build();
+            rapier.colliders.insert_with_parent(c, h, &mut rapier.bodies);
+        }
+
+        let hold_q = arm_joints.iter().map(|&b| initial[b]).collect();
+        let gripper_default = match &gripper {
+            Some(g) if initial[g.leader] < 0.5 * (g.lower + g.upper) => GripperAction::Close,
+            _ => GripperAction::Open,
+        };
+        let mut world = Self {
+            rapier,
+            params,
+            robot: spec.robot.clone(),
+            robot_bodies,
+            robot_joints,
+            arm_joints,
+            gripper,
+            objects,
+            owners,
+            ctrl: ControllerState { plan: None, plan_to_arm: Vec::new(), hold_q, gripper_default },
+            time_s: 0.0,
+            steps: 0,
+            pair_stats: BTreeMap::new(),
+            contacts_now: Vec::new(),
+            q_buf: Vec::new(),
+            qd_buf: Vec::new(),
+        };
+        world.apply_controls();
+        Ok(world)
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &PhysicsParams {
+        &self.params
+    }
+
+    /// Simulated time since construction (s).
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The robot description the world was built from.
+    pub fn robot(&self) -> &RobotSpec {
+        &self.robot
+    }
+
+    /// Names of the arm joints the controller tracks (revolute, not mimic), in spec order.
+    pub fn arm_joint_names(&self) -> Vec<String> {
+        self.arm_joints
+            .iter()
+            .filter_map(|&b| self.robot.bodies[b].joint.as_ref().map(|j| j.name.clone()))
+            .collect()
+    }
+
+    /// Collider owners (robot links, objects, floor); contact reports index into this.
+    pub fn owners(&self) -> &[Owner] {
+        &self.owners
+    }
+
+    /// The objects.
+    pub fn objects(&self) -> &[ObjectEntry] {
+        &self.objects
+    }
+
+    /// Index of the owner with this name.
+    pub fn owner_index(&self, name: &str) -> Option<usize> {
+        self.owners.iter().position(|o| o.name == name)
+    }
+
+    /// Installs a plan; its time 0 is now. Joint names must be arm joints of the world.
+    pub fn set_plan(&mut self, plan: ControlPlan) -> Result<(), PhysicsError> {
+        plan.validate()?;
+        let names = self.arm_joint_names();
+        let mut map = Vec::with_capacity(plan.arm.joint_names.len());
+        for n in &plan.arm.joint_names {
+            map.push(
+                names
+                    .iter()
+                    .position(|a| a == n)
+                    .ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: n.clone() })?,
+            );
+        }
+        // Joints the plan does not name keep their current targets.
+        let mut shifted = plan;
+        for k in &mut shifted.arm.knots {
+            k.time_s += self.time_s;
+        }
+        for e in &mut shifted.gripper {
+            e.time_s += self.time_s;
+        }
+        self.ctrl.plan = Some(shifted);
+        self.ctrl.plan_to_arm = map;
+        Ok(())
+    }
+
+    /// End time of the installed plan in world time (s); the current time without a plan.
+    pub fn plan_end_s(&self) -> f64 {
+        self.ctrl.plan.as_ref().map_or(self.time_s, |p| p.end_time())
+    }
+
+    /// Sets the servo targets for the current time.
+    fn apply_controls(&mut self) {
+        let t = self.time_s;
+        let n_arm = self.arm_joints.len();
+        // Arm targets: held values, overwritten by the plan's joints.
+        let mut q_t = self.ctrl.hold_q.clone();
+        let mut qd_t = vec![0.0; n_arm];
+        let mut grip = self.ctrl.gripper_default;
+        if let Some(plan) = &self.ctrl.plan {
+            plan.arm.sample(t, &mut self.q_buf, &mut self.qd_buf);
+            for (i, &a) in self.ctrl.plan_to_arm.iter().enumerate() {
+                q_t[a] = self.q_buf[i];
+                qd_t[a] = self.qd_buf[i];
+            }
+            if let Some(g) = plan.gripper_at(t) {
+                grip = g;
+            }
+        }
+        let w = 2.0 * std::f64::consts::PI * self.params.arm_servo_hz;
+        let (k, c) = (w * w, 2.0 * self.params.arm_damping_ratio * w);
+        for (i, &b) in self.arm_joints.iter().enumerate() {
+            let Some(h) = self.robot_joints[b] else { continue };
+            let effort = self.robot.bodies[b].joint.as_ref().map_or(0.0, |j| j.effort);
+            if let Some((mb, id)) = self.rapier.multibody_joints.get_mut(h) {
+                if let Some(link) = mb.link_mut(id) {
+                    let d = &mut link.joint.data;
+                    d.set_motor_model(JointAxis::AngX, MotorModel::AccelerationBased);
+                    d.set_motor(JointAxis::AngX, q_t[i], qd_t[i], k, c);
+                    d.set_motor_max_force(JointAxis::AngX, effort);
+                }
+            }
+        }
+        if let Some(g) = &self.gripper {
+            let Some(h) = self.robot_joints[g.leader] else { return };
+            // Velocity servo towards the stop, saturating at the grip force. The mimic coupling shares the
+            // actuator's force between the two fingers, so the actuator gives twice the pad force.
+            let v = match grip {
+                GripperAction::Open => self.params.finger_speed_mps,
+                GripperAction::Close => -self.params.finger_speed_mps,
+            };
+            let max_force = if g.follower.is_some() { 2.0 } else { 1.0 } * self.params.grip_force_n;
+            if let Some((mb, id)) = self.rapier.multibody_joints.get_mut(h) {
+                if let Some(link) = mb.link_mut(id) {
+                    let d = &mut link.joint.data;
+                    d.set_motor_model(JointAxis::LinX, MotorModel::ForceBased);
+                    d.set_motor_velocity(JointAxis::LinX, v, 1.0e5);
+                    d.set_motor_max_force(JointAxis::LinX, max_force);
+                }
+            }
+        }
+    }
+
+    /// Advances one step (dt) under the controller.
+    pub fn step(&mut self) {
+        self.apply_controls();
+        self.rapier.step();
+        self.time_s += self.params.dt;
+        self.steps += 1;
+        self.record_contacts();
+    }
+
+    /// Steps until `duration_s` more seconds have passed (rounded to whole steps).
+    pub fn run_for(&mut self, duration_s: f64) {
+        let n = (duration_s / self.params.dt).round().max(0.0) as u64;
+        for _ in 0..n {
+            self.step();
+        }
+    }
+
+    /// Steps until the plan is over, then `settle_s` more.
+    pub fn run_plan(&mut self, settle_s: f64) {
+        let end = self.plan_end_s() + settle_s;
+        while self.time_s + 0.5 * self.params.dt < end {
+            self.step();
+        }
+    }
+
+    fn record_contacts(&mut self) {
+        self.contacts_now.clear();
+        let inv_dt = 1.0 / self.params.dt;
+        for pair in self.rapier.narrow_phase.contact_pairs() {
+            if !pair.has_any_active_contact() {
+                continue;
+            }
+            let force = pair.total_impulse_magnitude() * inv_dt;
+            let (Some(c1), Some(c2)) =
+                (self.rapier.colliders.get(pair.collider1), self.rapier.colliders.get(pair.collider2))
+            else {
+                continue;
+            };
+            let (a, b) = (c1.user_data as usize, c2.user_data as usize);
+            let key = (a.min(b), a.max(b));
+            if let Some(last) = self.contacts_now.iter_mut().find(|c| (c.a, c.b) == key) {
+                last.force_n += force;
+            } else {
+                self.contacts_now.push(ContactNow { a: key.0, b: key.1, force_n: force });
+            }
+        }
+        let t = self.time_s;
+        for c in &self.contacts_now {
+            let s = self.pair_stats.entry((c.a, c.b)).or_insert(PairStats {
+                peak_force_n: 0.0,
+                first_s: t,
+                last_s: t,
+            });
+            s.peak_force_n = s.peak_force_n.max(c.force_n);
+            s.last_s = t;
+        }
+    }
+
+    /// Contacts of the last step, between owners.
+    pub fn contacts_now(&self) -> &[ContactNow] {
+        &self.contacts_now
+    }
+
+    /// Force between two owners in the last step (N); 0 when not touching.
+    pub fn contact_force_now(&self, a: usize, b: usize) -> f64 {
+        let key = (a.min(b), a.max(b));
+        self.contacts_now.iter().find(|c| (c.a, c.b) == key).map_or(0.0, |c| c.force_n)
+    }
+
+    /// Contact statistics per owner pair (indices into [`Self::owners`], smaller first) since construction.
+    pub fn pair_stats(&self) -> &BTreeMap<(usize, usize), PairStats> {
+        &self.pair_stats
+    }
+
+    /// Forgets the contact statistics (e.g. after settling, before a trial starts).
+    pub fn reset_pair_stats(&mut self) {
+        self.pair_stats.clear();
+    }
+
+    fn object(&self, name: &str) -> Result<&ObjectEntry, PhysicsError> {
+        self.objects
+            .iter()
+            .find(|o| o.name == name)
+            .ok_or_else(|| PhysicsError::Unknown { kind: "object", name: name.to_string() })
+    }
+
+    /// Current pose of an object (`T_world_object`).
+    pub fn object_pose(&self, name: &str) -> Result<Isometry3<f64>, PhysicsError> {
+        let o = self.object(name)?;
+        Ok(iso_from_rapier(self.rapier.bodies[o.body].position()))
+    }
+
+    /// Current linear velocity of an object's frame origin... of its centre of mass (m/s, world).
+    pub fn object_velocity(&self, name: &str) -> Result<Vector3<f64>, PhysicsError> {
+        let o = self.object(name)?;
+        Ok(vec_from_rapier(self.rapier.bodies[o.body].linvel()))
+    }
+
+    /// Moves an object (and zeroes its velocity); for tests and scene resets.
+    pub fn set_object_pose(
+        &mut self,
+        name: &str,
+        t_world_object: &Isometry3<f64>,
+    ) -> Result<(), PhysicsError> {
+        let h = self.object(name)?.body;
+        let rb = &mut self.rapier.bodies[h];
+        rb.set_position(iso_to_rapier(t_world_object), true);
+        rb.set_linvel(rapier3d_f64::math::Vector::ZERO, true);
+        rb.set_angvel(rapier3d_f64::math::Vector::ZERO, true);
+        Ok(())
+    }
+
+    /// Current world pose of a URDF link of the robot (`T_world_link`).
+    pub fn link_pose(&self, link: &str) -> Result<Isometry3<f64>, PhysicsError> {
+        let (b, t_body_link) = self
+            .robot
+            .body_of_link(link)
+            .ok_or_else(|| PhysicsError::Unknown { kind: "link", name: link.to_string() })?;
+        Ok(iso_from_rapier(self.rapier.bodies[self.robot_bodies[b]].position()) * t_body_link)
+    }
+
+    /// Current position of a moving joint (rad or m).
+    pub fn joint_position(&self, joint: &str) -> Result<f64, PhysicsError> {
+        let b = self
+            .robot
+            .body_of_joint(joint)
+            .ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: joint.to_string() })?;
+        let h = self.robot_joints[b]
+            .ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: joint.to_string() })?;
+        let (mb, id) = self
+            .rapier
+            .multibody_joints
+            .get(h)
+            .ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: joint.to_string() })?;
+        let link =
+            mb.link(id).ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: joint.to_string() })?;
+        let coords = link.joint().coords();
+        let axis = match self.robot.bodies[b].joint.as_ref().map(|j| j.kind) {
+            Some(MovingJointKind::Prismatic) => 0,
+            _ => 3,
+        };
+        Ok(coords[axis])
+    }
+
+    /// Positions of the arm joints, in [`Self::arm_joint_names`] order (rad).
+    pub fn arm_positions(&self) -> Vec<f64> {
+        self.arm_joint_names().iter().map(|n| self.joint_position(n).unwrap_or(f64::NAN)).collect()
+    }
+
+    /// Opening between the pads (m): the sum of both fingers' travel (each finger's travel twice without a
+    /// mimic finger).
+    pub fn gripper_opening_m(&self) -> Option<f64> {
+        let g = self.gripper.as_ref()?;
+        let name = |b: usize| self.robot.bodies[b].joint.as_ref().map(|j| j.name.clone());
+        let a = self.joint_position(&name(g.leader)?).ok()?;
+        let b = match g.follower {
+            Some(f) => self.joint_position(&name(f)?).ok()?,
+            None => a,
+        };
+        Some(a + b)
+    }
+
+    /// Saves the whole dynamic state (bodies, joints, contacts with their warm-start impulses, controller).
+    pub fn snapshot(&self) -> WorldSnapshot {
+        WorldSnapshot {
+            bodies: self.rapier.bodies.clone(),
+            colliders: self.rapier.colliders.clone(),
+            impulse_joints: self.rapier.impulse_joints.clone(),
+            multibody_joints: self.rapier.multibody_joints.clone(),
+            islands: self.rapier.islands.clone(),
+            broad_phase: self.rapier.broad_phase.clone(),
+            narrow_phase: self.rapier.narrow_phase.clone(),
+            time_s: self.time_s,
+            steps: self.steps,
+            ctrl: self.ctrl.clone(),
+            pair_stats: self.pair_stats.clone(),
+        }
+    }
+
+    /// Restores a snapshot taken from this world (or one built from the same spec).
+    pub fn restore(&mut self, s: &WorldSnapshot) {
+        self.rapier.bodies = s.bodies.clone();
+        self.rapier.colliders = s.colliders.clone();
+        self.rapier.impulse_joints = s.impulse_joints.clone();
+        self.rapier.multibody_joints = s.multibody_joints.clone();
+        self.rapier.islands = s.islands.clone();
+        self.rapier.broad_phase = s.broad_phase.clone();
+        self.rapier.narrow_phase = s.narrow_phase.clone();
+        self.time_s = s.time_s;
+        self.steps = s.steps;
+        self.ctrl = s.ctrl.clone();
+        self.pair_stats = s.pair_stats.clone();
+        self.contacts_now.clear();
+    }
+
+    /// Every body's pose and velocity as raw bits, for bitwise comparisons of runs.
+    pub fn state_bits(&self) -> Vec<u64> {
+        let mut out = Vec::new();
+        let mut handles: Vec<RigidBodyHandle> = self.rapier.bodies.iter().map(|(h, _)| h).collect();
+        handles.sort_by_key(|h| h.into_raw_parts());
+        for h in handles {
+            let rb = &self.rapier.bodies[h];
+            let p = rb.position();
+            let (v, w) = (rb.linvel(), rb.angvel());
+            for x in [
+                p.translation.x,
+                p.translation.y,
+                p.translation.z,
+                p.rotation.x,
+                p.rotation.y,
+                p.rotation.z,
+                p.rotation.w,
+                v.x,
+                v.y,
+                v.z,
+                w.x,
+                w.y,
+                w.z,
+            ] {
+                out.push(x.to_bits());
+            }
+        }
+        out
+    }
+
+    /// The rapier collider handles of an owner (for custom queries).
+    pub fn owner_colliders(&self, owner: usize) -> Vec<ColliderHandle> {
+        self.rapier.colliders.iter().filter(|(_, c)| c.user_data as usize == owner).map(|(h, _)| h).collect()
+    }
+
+    /// Total mass of an object's body (kg).
+    pub fn object_mass(&self, name: &str) -> Result<f64, PhysicsError> {
+        let o = self.object(name)?;
+        Ok(self.rapier.bodies[o.body].mass())
+    }
+
+    /// Is this robot body a finger (role `Finger`)?
+    pub fn is_finger_body(&self, body: usize) -> bool {
+        self.robot.bodies.get(body).is_some_and(|b| b.role == BodyRole::Finger)
+    }
+
+    /// Orientation helper: the rotation of an object's pose as a nalgebra quaternion.
+    pub fn object_rotation(&self, name: &str) -> Result<UnitQuaternion<f64>, PhysicsError> {
+        Ok(self.object_pose(name)?.rotation)
+    }
+}
