@@ -117,8 +117,7 @@ impl SampleLayout {
         let n_rows = tiles_x * tiles_y * TILE;
         let mut row_bounds = vec![[f64::MAX, f64::MAX, f64::MIN, f64::MIN]; n_rows];
         for (r, b) in row_bounds.iter_mut().enumerate() {
-            for s in cell_start[r * TILE] as usize..cell_start[(r + 1) * TILE] as usize {
-                let [u, v] = sample_uv[s];
+            for &[u, v] in &sample_uv[cell_start[r * TILE] as usize..cell_start[(r + 1) * TILE] as usize] {
                 *b = [b[0].min(u), b[1].min(v), b[2].max(u), b[3].max(v)];
             }
         }

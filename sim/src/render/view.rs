@@ -126,7 +126,6 @@ pub fn render_view_with_layout(
     t_world_camera: &Isometry3<f64>,
     opts: &RenderOptions,
 ) -> ViewBuffers {
-    let t0 = std::time::Instant::now();
     let t_camera_world = t_world_camera.inverse();
     let t_camera_item: Vec<Isometry3<f64>> =
         scene.items.iter().map(|it| t_camera_world * it.t_world_item).collect();
@@ -149,24 +148,9 @@ pub fn render_view_with_layout(
         cull_back: scene.items.iter().map(|it| it.backface_culling).collect(),
         near_m: opts.near_m,
     };
-    let t1 = std::time::Instant::now();
     let setups = setup_triangles(&input, layout);
-    let t2 = std::time::Instant::now();
     let winner = rasterise(&setups, layout, opts.far_m);
-    let t3 = std::time::Instant::now();
-    let r = resolve(scene, layout, t_world_camera, &t_camera_item, &setups, &winner, opts);
-    let t4 = std::time::Instant::now();
-    if std::env::var("SIM_PROF").is_ok() {
-        eprintln!(
-            "PROF xf {:?} setup {:?} raster {:?} resolve {:?} n={}",
-            t1 - t0,
-            t2 - t1,
-            t3 - t2,
-            t4 - t3,
-            setups.len()
-        );
-    }
-    r
+    resolve(scene, layout, t_world_camera, &t_camera_item, &setups, &winner, opts)
 }
 
 /// Turns the winning triangle of each sample into pixel outputs: f64 depth from the triangle's plane along
