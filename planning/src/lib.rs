@@ -3,8 +3,11 @@
 // Numeric kernels index several parallel arrays with one loop counter; iterator chains would obscure them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod arm;
+pub mod collision;
 pub mod diffik;
 pub mod error;
+pub mod ik;
 pub mod kinematics;
 
 pub use error::PlanningError;

@@ -2,6 +2,7 @@
 //! extracted from a robot's kinematic tree or built from explicit joints.
 
 mod chain;
+mod from_tree;
 mod reference;
 
 pub use chain::{ChainJoint, ChainJointKind, SerialChain};
