@@ -1,6 +1,8 @@
 //! Simulation: the Kinect1 renderer and its noise model, physics and trial scoring.
 //!
 //! - [`render`]: a CPU rasteriser of meshes placed in the world (depth, normals, labels, shaded colour).
+//! - [`kinect`]: the Kinect1 simulator (IR depth with the structured-light noise model, RGB, ground truth).
 
-pub mod render;
+pub mod kinect;
 pub mod physics;
+pub mod render;
