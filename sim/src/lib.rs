@@ -3,6 +3,7 @@
 //! - [`render`]: a CPU rasteriser of meshes placed in the world (depth, normals, labels, shaded colour).
 //! - [`kinect`]: the Kinect1 simulator (IR depth with the structured-light noise model, RGB, ground truth).
 
+pub mod calib_target;
 pub mod kinect;
 pub mod physics;
 pub mod render;
