@@ -192,6 +192,10 @@ impl PhysicsWorld {
             ip.normalized_prediction_distance = params.contact_prediction_m;
             ip.normalized_max_corrective_velocity = 0.2;
             ip.min_ccd_dt = params.dt / 100.0;
+            // One Coulomb cone per contact point: the grasp depends on the friction at each pad contact.
+            ip.friction_model = rapier3d_f64::dynamics::FrictionModel::Coulomb;
+            // Fresh manifolds every step: recycled ones keep stale anchors and let a grasp creep.
+            ip.contact_recycling = false;
             ip.contact_softness = SpringCoefficients::new(params.contact_hz, params.contact_damping_ratio);
             ip.static_contact_softness =
                 SpringCoefficients::new(2.0 * params.contact_hz, params.contact_damping_ratio);
@@ -650,6 +654,32 @@ impl PhysicsWorld {
             s.peak_force_n = s.peak_force_n.max(c.force_n);
             s.last_s = t;
         }
+    }
+
+    /// Contact points between two owners in the last step: (world normal, normal impulse, tangent impulse
+    /// magnitude, distance), for diagnostics.
+    pub fn contact_points(&self, a: usize, b: usize) -> Vec<(Vector3<f64>, f64, f64, f64)> {
+        let mut out = Vec::new();
+        for pair in self.rapier.narrow_phase.contact_pairs() {
+            let (Some(c1), Some(c2)) =
+                (self.rapier.colliders.get(pair.collider1), self.rapier.colliders.get(pair.collider2))
+            else {
+                continue;
+            };
+            let (x, y) = (c1.user_data as usize, c2.user_data as usize);
+            if (x, y) != (a, b) && (x, y) != (b, a) {
+                continue;
+            }
+            let Some(rigid) = pair.rigid() else { continue };
+            for m in &rigid.manifolds {
+                for p in &m.points {
+                    let t = p.data.tangent_impulse;
+                    let tn = (t[0] * t[0] + t[1] * t[1]).sqrt();
+                    out.push((vec_from_rapier(m.data.normal), p.data.impulse, tn, p.dist));
+                }
+            }
+        }
+        out
     }
 
     /// Contacts of the last step, between owners.
