@@ -28,20 +28,24 @@ pub struct CandidateParams {
     pub voxel_m: Option<f64>,
     /// Voxel size of the coarse copy used for the first ICP stage, metres.
     pub coarse_voxel_m: f64,
+    /// At most this many points in the coarse copy (an even stride over its voxel centres).
+    pub coarse_max_points: usize,
 }
 
 impl Default for CandidateParams {
-    /// 30° azimuth steps at elevations 10°, 35°, 60° (36 views), 1.0 m, f = 525 px, 250 px, coarse voxel 8 mm.
+    /// 30° azimuth steps at elevations 25° and 50° (24 views: a head camera sees table objects from 25-55°
+    /// above; ICP covers the gaps), 1.0 m, f = 525 px, 250 px, coarse voxel 10 mm, at most 400 coarse points.
     fn default() -> Self {
         Self {
             azimuth_step_deg: 30.0,
-            elevations_deg: vec![10.0, 35.0, 60.0],
+            elevations_deg: vec![25.0, 50.0],
             rolls_deg: vec![0.0],
             distance_m: 1.0,
             focal_px: 525.0,
             resolution_px: 250,
             voxel_m: None,
-            coarse_voxel_m: 0.008,
+            coarse_voxel_m: 0.01,
+            coarse_max_points: 400,
         }
     }
 }
@@ -209,7 +213,9 @@ impl Candidate {
             Some(m) => vox(&cloud, m)?,
             None => cloud,
         };
-        let coarse = vox(&fine, params.coarse_voxel_m)?;
+        let mut coarse = vox(&fine, params.coarse_voxel_m)?;
+        coarse.normals = coarse.normals.map(|n| crate::registration::stride_cap(n, params.coarse_max_points));
+        coarse.points = crate::registration::stride_cap(coarse.points, params.coarse_max_points);
         let centroid_object = fine.centroid().unwrap_or_else(Point3::origin);
         let eye = Point3::from(t_object_view.translation.vector);
         let up_view = t_object_view.rotation * -Vector3::y();

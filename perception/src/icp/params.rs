@@ -80,11 +80,14 @@ pub struct IcpParams {
     pub trim_fraction: f64,
     /// Robust weights on the residuals.
     pub robust: RobustKernel,
+    /// Use approximate nearest neighbours (kd-tree descent only) for correspondences; the reported metrics are
+    /// still exact. For coarse stages, where a near-nearest point is as good a pull as the nearest.
+    pub approximate_nearest: bool,
 }
 
 impl Default for IcpParams {
     /// Point-to-plane, 2 cm gate, 30 iterations, 1e-6 relative change, 1 µm / 1 µrad steps, no trimming, Huber at
-    /// 5 mm.
+    /// 5 mm, exact nearest neighbours.
     fn default() -> Self {
         Self {
             method: IcpMethod::PointToPlane,
@@ -95,6 +98,7 @@ impl Default for IcpParams {
             min_step_rad: 1e-6,
             trim_fraction: 0.0,
             robust: RobustKernel::Huber { k_m: 0.005 },
+            approximate_nearest: false,
         }
     }
 }

@@ -28,10 +28,11 @@ fn correspond(
     target: &IcpTarget,
     t_target_source: &Isometry3<f64>,
     max_d2: f64,
+    approximate: bool,
 ) -> Vec<Option<(u32, f64)>> {
     let one = |s: &Point3<f64>| {
         let p = t_target_source * s;
-        let (j, d2) = target.nearest(&p);
+        let (j, d2) = if approximate { target.nearest_approx(&p) } else { target.nearest(&p) };
         (d2 <= max_d2).then_some((j as u32, d2))
     };
     if source.len() >= PAR_MIN {
@@ -62,7 +63,7 @@ pub fn evaluate(
     t_target_source: &Isometry3<f64>,
     max_correspondence_m: f64,
 ) -> Evaluation {
-    stats(&correspond(source, target, t_target_source, max_correspondence_m * max_correspondence_m))
+    stats(&correspond(source, target, t_target_source, max_correspondence_m * max_correspondence_m, false))
 }
 
 fn check(source: &[Point3<f64>], target: &IcpTarget, params: &IcpParams) -> Result<(), IcpError> {
@@ -138,7 +139,7 @@ pub fn icp(
     let mut converged = false;
     let normals = target.normals();
     while iterations < params.max_iterations {
-        let mut pairs = correspond(source, target, &t, max_d2);
+        let mut pairs = correspond(source, target, &t, max_d2, params.approximate_nearest);
         let ev = stats(&pairs);
         if let Some(pe) = prev {
             let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-12);

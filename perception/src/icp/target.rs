@@ -1,15 +1,19 @@
 //! An ICP target: points, optional normals and a kd-tree built once and reused by every registration against it.
 
 use super::IcpError;
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use kiddo::{Eytzinger, FlatVec, KdTree, SquaredEuclidean};
 use nalgebra::{Point3, Vector3};
+
+/// The kd-tree layout: kiddo's Eytzinger stems over flat leaves of 16 points (measured here about 1.2-1.5x
+/// faster per query than the default 32-point arena leaves for 2k-150k surface points).
+type Tree = KdTree<f64, u32, Eytzinger, FlatVec<f64, u32, 3, 16>, 3, 16>;
 
 /// Target cloud of ICP with its kd-tree (kiddo, immutable). Build it once per target and reuse it across
 /// candidates and frames; it is `Sync`, so many registrations can share it from several threads.
 pub struct IcpTarget {
     points: Vec<Point3<f64>>,
     normals: Option<Vec<Vector3<f64>>>,
-    tree: ImmutableKdTree<f64, 3>,
+    tree: Tree,
 }
 
 impl std::fmt::Debug for IcpTarget {
@@ -39,7 +43,7 @@ impl IcpTarget {
             }
         }
         let arrays: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
-        let tree = ImmutableKdTree::new_from_slice(&arrays).map_err(|_| IcpError::InvalidParameter {
+        let tree = Tree::new_from_slice(&arrays).map_err(|_| IcpError::InvalidParameter {
             name: "target",
             value: points.len() as f64,
             why: "kd-tree build failed",
@@ -71,6 +75,14 @@ impl IcpTarget {
     #[inline]
     pub fn nearest(&self, p: &Point3<f64>) -> (usize, f64) {
         let r = self.tree.query(&[p.x, p.y, p.z]).nearest_one::<SquaredEuclidean<f64>>().execute();
+        (r.item as usize, r.distance)
+    }
+
+    /// Approximate nearest target point (kd-tree descent to one leaf, no backtracking): index and squared
+    /// distance (m²). Several times cheaper; the point returned may not be the nearest near leaf borders.
+    #[inline]
+    pub fn nearest_approx(&self, p: &Point3<f64>) -> (usize, f64) {
+        let r = self.tree.query(&[p.x, p.y, p.z]).nearest_one::<SquaredEuclidean<f64>>().approx().execute();
         (r.item as usize, r.distance)
     }
 }

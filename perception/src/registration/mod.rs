@@ -12,4 +12,5 @@ pub use error::RegistrationError;
 pub use model::{ObjectModel, Symmetry};
 pub use pose::{EstimateDiagnostics, PoseEstimate, PoseSource, SelectionMetric, StageTimings};
 pub use pose_error::{pose_error, PoseError, SUCCESS_ROTATION_DEG, SUCCESS_TRANSLATION_MM};
-pub use segicp::{PruneParams, SegIcp, SegIcpParams};
+pub(crate) use segicp::stride_cap;
+pub use segicp::{initial_pose, PruneParams, SegIcp, SegIcpParams};

@@ -2,7 +2,7 @@
 
 use super::RegistrationError;
 use crate::candidates::{
-    look_at_rotation, render_visible, CandidateParams, CandidateSet, PreparedMesh, VisibleSurface,
+    look_at_rotation, render_visible, CandidateParams, CandidateSet, PreparedMesh, ViewCamera, VisibleSurface,
 };
 use crate::cloud::Viewpoint;
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
@@ -22,6 +22,28 @@ pub enum Symmetry {
         /// A point on the axis, object frame, metres.
         point: Point3<f64>,
     },
+    /// `order`-fold symmetry about an axis (a rotation by 2π/order maps the object onto itself), e.g. the oil
+    /// bottle's rounded-rectangle body (order 2 about its vertical axis).
+    Discrete {
+        /// Axis direction, object frame.
+        axis: Unit<Vector3<f64>>,
+        /// A point on the axis, object frame, metres.
+        point: Point3<f64>,
+        /// Number of indistinguishable rotations (≥ 2).
+        order: u32,
+    },
+}
+
+impl Symmetry {
+    /// Continuous symmetry about the object's z axis through its origin (the cap, the funnel).
+    pub fn about_z() -> Self {
+        Symmetry::Axial { axis: Vector3::z_axis(), point: Point3::origin() }
+    }
+
+    /// `order`-fold symmetry about the object's z axis through its origin.
+    pub fn discrete_about_z(order: u32) -> Self {
+        Symmetry::Discrete { axis: Vector3::z_axis(), point: Point3::origin(), order }
+    }
 }
 
 /// What registration knows about one object: its name, class, mesh, symmetry and candidates rendered once
@@ -65,9 +87,15 @@ impl ObjectModel {
     }
 
     /// The model surface visible from `viewpoint` (cloud frame) when the object sits at `t_cloud_object`, in the
-    /// object frame: the render camera stands at the viewpoint and looks at the object's centre, with the
-    /// candidates' focal length and resolution (focal lowered to fit the object).
-    pub fn render_from(&self, t_cloud_object: &Isometry3<f64>, viewpoint: &Viewpoint) -> VisibleSurface {
+    /// object frame, sampled about every `spacing_m` metres on surfaces facing the camera: the render camera
+    /// stands at the viewpoint and looks at the object's centre, with a focal length of distance / spacing and
+    /// an image just large enough for the object (at most 640 px).
+    pub fn render_from(
+        &self,
+        t_cloud_object: &Isometry3<f64>,
+        viewpoint: &Viewpoint,
+        spacing_m: f64,
+    ) -> VisibleSurface {
         let centre = t_cloud_object * self.mesh.centre();
         let forward = centre - viewpoint.origin;
         let dist = forward.norm().max(self.mesh.radius() * 1.05);
@@ -76,7 +104,11 @@ impl ObjectModel {
             Translation3::from(viewpoint.origin.coords),
             UnitQuaternion::from_rotation_matrix(&r_cloud_view),
         );
-        let camera = self.candidates.params.camera_for(self.mesh.radius(), dist);
+        let focal_px = dist / spacing_m.max(1e-4);
+        let half_angle = (self.mesh.radius() / dist).clamp(0.0, 0.99).asin();
+        let size = (2.0 * focal_px * half_angle.tan() + 6.0).ceil().clamp(8.0, 640.0) as u32;
+        let fit = (size as f64 * 0.5 - 2.0) / half_angle.tan().max(1e-9);
+        let camera = ViewCamera { width: size, height: size, focal_px: focal_px.min(fit) };
         render_visible(&self.mesh, &(t_cloud_object.inverse() * t_cloud_view), &camera)
     }
 }

@@ -42,7 +42,25 @@ fn best_symmetry(
     t_true: &Isometry3<f64>,
     symmetry: &Symmetry,
 ) -> Option<Isometry3<f64>> {
-    let Symmetry::Axial { axis, point } = symmetry else { return None };
+    let about = |axis: &Unit<Vector3<f64>>, point: &nalgebra::Point3<f64>, phi: f64| {
+        let r = UnitQuaternion::from_axis_angle(axis, phi);
+        // Rotation about the axis through `point`: p -> R (p - c) + c.
+        Isometry3::from_parts((point.coords - r * point.coords).into(), r)
+    };
+    let (axis, point) = match symmetry {
+        Symmetry::None => return None,
+        Symmetry::Discrete { axis, point, order } => {
+            let n = (*order).max(1);
+            return (0..n).map(|k| about(axis, point, std::f64::consts::TAU * k as f64 / n as f64)).min_by(
+                |a, b| {
+                    let ea = rotation_distance_rad(&t_est.rotation, &(t_true * a).rotation);
+                    let eb = rotation_distance_rad(&t_est.rotation, &(t_true * b).rotation);
+                    ea.total_cmp(&eb)
+                },
+            );
+        }
+        Symmetry::Axial { axis, point } => (axis, point),
+    };
     // Maximise tr(Sᵀ Q), Q = R_trueᵀ R_est, over rotations S about `axis`.
     let q: Matrix3<f64> = (t_true.rotation.inverse() * t_est.rotation).to_rotation_matrix().into_inner();
     let a: Vector3<f64> = axis.into_inner();
@@ -50,15 +68,12 @@ fn best_symmetry(
     let big_a = q.trace() - aqa;
     let k = a.cross_matrix();
     let big_b = k.component_mul(&q).sum();
-    let phi = big_b.atan2(big_a);
-    let r = UnitQuaternion::from_axis_angle(&Unit::new_unchecked(a), phi);
-    // Rotation about the axis through `point`: p -> R (p - c) + c.
-    let t = point.coords - r * point.coords;
-    Some(Isometry3::from_parts(t.into(), r))
+    Some(about(axis, point, big_b.atan2(big_a)))
 }
 
-/// Error of `t_est` against `t_true` (both `T_frame_object`, any common frame), symmetry-aware for axially
-/// symmetric objects (the cap, the funnel): rotation about the symmetry axis is not an error.
+/// Error of `t_est` against `t_true` (both `T_frame_object`, any common frame), symmetry-aware for symmetric
+/// objects (the cap and the funnel about their axis, the bottle's 2-fold body): a symmetry rotation is not an
+/// error.
 pub fn pose_error(t_est: &Isometry3<f64>, t_true: &Isometry3<f64>, symmetry: &Symmetry) -> PoseError {
     let (t_ref, aware) = match best_symmetry(t_est, t_true, symmetry) {
         Some(s) => (t_true * s, true),
@@ -94,6 +109,12 @@ mod tests {
         let tilt = Isometry3::rotation(Vector3::new(3f64.to_radians(), 0.0, 0.0));
         let e = pose_error(&(t_true * spin * tilt), &t_true, &axial);
         assert!((e.rotation_deg - 3.0).abs() < 1e-6, "{e:?}");
+        // Two-fold: a half turn is free, a quarter turn is 90 deg.
+        let two = Symmetry::discrete_about_z(2);
+        let half = Isometry3::rotation(Vector3::new(0.0, 0.0, std::f64::consts::PI));
+        assert!(pose_error(&(t_true * half), &t_true, &two).rotation_deg < 1e-6);
+        let quarter = Isometry3::rotation(Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2));
+        assert!((pose_error(&(t_true * quarter), &t_true, &two).rotation_deg - 90.0).abs() < 1e-6);
     }
 
     #[test]

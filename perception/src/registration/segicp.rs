@@ -3,7 +3,7 @@
 use super::pose_error::pose_error;
 use super::{
     EstimateDiagnostics, ObjectModel, PoseEstimate, PoseSource, RegistrationError, SelectionMetric,
-    StageTimings,
+    StageTimings, Symmetry,
 };
 use crate::candidates::{look_at_rotation, Candidate};
 use crate::cloud::{remove_statistical_outliers, voxel_downsample, OutlierParams, PointCloud, Viewpoint};
@@ -43,19 +43,38 @@ pub struct SegIcpParams {
     /// Statistical outlier removal on the crop before anything else (`None` to skip). Default: None (robust
     /// weights already discount stray points, and removal costs ~2 ms per 10k points).
     pub outliers: Option<OutlierParams>,
-    /// Voxel size of the crop for the coarse stage, metres. Default 0.008.
+    /// Voxel size of the crop for the coarse stage, metres. Default 0.01.
     pub coarse_voxel_m: f64,
-    /// Coarse ICP stages, run from every kept candidate's initial pose against its coarse cloud.
+    /// At most this many crop points in the coarse stage (an even stride over the voxel centres). Default 300.
+    pub coarse_max_points: usize,
+    /// Coarse ICP stages, run from the kept candidates' initial poses against their coarse clouds. The first
+    /// stage runs for every kept candidate; the rest only for the best `coarse_keep` after it.
     pub coarse: Vec<IcpParams>,
+    /// Candidates carried past the first coarse stage. Default 8.
+    pub coarse_keep: usize,
     /// Gate for ranking coarse results (scene-to-model x model-to-scene inlier fractions), metres. Default 0.01.
     pub coarse_tau_m: f64,
-    /// Best coarse hypotheses (distinct poses) refined. Default 3.
+    /// Best coarse hypotheses (distinct poses) refined, at most. Default 2.
     pub refine_count: usize,
-    /// Voxel size of the crop for the fine stage and the selection metric, metres. Default 0.003.
+    /// A coarse hypothesis other than the best is refined only when its coarse score is at least this fraction
+    /// of the best one's. Default 0.85.
+    pub refine_score_ratio: f64,
+    /// Voxel size of the crop for the fine stage and the selection metric, metres. Default 0.004.
     pub fine_voxel_m: f64,
+    /// At most this many crop points in the fine stage (an even stride over the voxel centres). Default 2500.
+    pub fine_max_points: usize,
     /// Render-then-ICP rounds per refined hypothesis: each renders the model from the viewpoint at the current
-    /// pose (so its visible side matches the crop's) and runs `fine`. Default 2.
+    /// pose (so its visible side matches the crop's) and runs ICP; the first round runs every `fine` stage,
+    /// later rounds only the last, and only while the previous round moved the pose by more than
+    /// `rerender_m` or `rerender_deg`. Default 2.
     pub fine_rounds: usize,
+    /// Point spacing of the renders at each hypothesis (the fine ICP target and the selection metric's model
+    /// points), metres. Default 0.003.
+    pub refine_spacing_m: f64,
+    /// Re-render threshold on translation, metres. Default 0.002.
+    pub rerender_m: f64,
+    /// Re-render threshold on rotation, degrees. Default 1.0.
+    pub rerender_deg: f64,
     /// Fine ICP stages.
     pub fine: Vec<IcpParams>,
     /// Selection gate τ, metres. Default 0.005.
@@ -66,39 +85,53 @@ pub struct SegIcpParams {
 
 impl Default for SegIcpParams {
     fn default() -> Self {
-        let p2pl = IcpParams { method: IcpMethod::PointToPlane, ..IcpParams::default() };
+        let p2pl = IcpParams {
+            method: IcpMethod::PointToPlane,
+            min_relative_change: 1e-4,
+            min_step_m: 1e-5,
+            min_step_rad: 1e-5,
+            ..IcpParams::default()
+        };
         Self {
             min_crop_points: 50,
             outliers: None,
-            coarse_voxel_m: 0.008,
+            coarse_voxel_m: 0.01,
+            coarse_max_points: 300,
             coarse: vec![
                 IcpParams {
                     max_correspondence_m: 0.05,
-                    max_iterations: 10,
+                    max_iterations: 8,
                     robust: RobustKernel::Huber { k_m: 0.01 },
+                    approximate_nearest: true,
                     ..p2pl
                 },
                 IcpParams {
                     max_correspondence_m: 0.02,
-                    max_iterations: 10,
+                    max_iterations: 8,
                     robust: RobustKernel::Huber { k_m: 0.005 },
                     ..p2pl
                 },
             ],
+            coarse_keep: 8,
             coarse_tau_m: 0.01,
-            refine_count: 3,
-            fine_voxel_m: 0.003,
+            refine_count: 2,
+            refine_score_ratio: 0.85,
+            fine_voxel_m: 0.004,
+            fine_max_points: 2500,
             fine_rounds: 2,
+            refine_spacing_m: 0.003,
+            rerender_m: 0.002,
+            rerender_deg: 1.0,
             fine: vec![
                 IcpParams {
                     max_correspondence_m: 0.015,
-                    max_iterations: 10,
+                    max_iterations: 8,
                     robust: RobustKernel::Huber { k_m: 0.004 },
                     ..p2pl
                 },
                 IcpParams {
                     max_correspondence_m: 0.008,
-                    max_iterations: 20,
+                    max_iterations: 15,
                     robust: RobustKernel::Tukey { c_m: 0.008 },
                     ..p2pl
                 },
@@ -182,12 +215,17 @@ impl SegIcp {
             None => crop,
         };
         diag.crop_points_kept = crop.len();
-        let coarse_src = voxel_downsample(crop, p.coarse_voxel_m).map_err(cloud_err)?.points;
-        let fine_src = voxel_downsample(crop, p.fine_voxel_m).map_err(cloud_err)?.points;
+        let coarse_src = stride_cap(
+            voxel_downsample(crop, p.coarse_voxel_m).map_err(cloud_err)?.points,
+            p.coarse_max_points,
+        );
+        let fine_all = voxel_downsample(crop, p.fine_voxel_m).map_err(cloud_err)?.points;
+        // The selection metric looks up model points in every fine voxel centre; ICP uses a capped subset.
+        let fine_scene = IcpTarget::new(fine_all.clone(), None).map_err(icp_err)?;
+        let fine_src = stride_cap(fine_all, p.fine_max_points);
         diag.coarse_points = coarse_src.len();
         diag.fine_points = fine_src.len();
         let coarse_scene = IcpTarget::new(coarse_src.clone(), None).map_err(icp_err)?;
-        let fine_scene = IcpTarget::new(fine_src.clone(), None).map_err(icp_err)?;
         let centroid = crop.centroid().ok_or_else(|| RegistrationError::EmptyCrop { object: name() })?;
         let viewpoint = crop.viewpoint;
         let preprocess_ms = ms(t0);
@@ -224,26 +262,43 @@ impl SegIcp {
         // Coarse ICP over the kept candidates, in parallel.
         let t0 = Instant::now();
         let coarse_tau = p.coarse_tau_m;
-        let mut hyps: Vec<Hypothesis> = chosen
-            .par_iter()
-            .map(|&i| {
-                let c = &cands[i];
-                let r = icp_schedule(&coarse_src, &c.coarse, &inits[i].inverse(), &p.coarse)?;
-                let t_cloud_object = r.t_target_source.inverse();
-                let scene_frac =
-                    evaluate(&coarse_src, &c.coarse, &r.t_target_source, coarse_tau).inlier_fraction;
-                let model_frac =
-                    evaluate(c.coarse.points(), &coarse_scene, &t_cloud_object, coarse_tau).inlier_fraction;
-                Ok(Hypothesis {
-                    candidate: Some(i),
-                    t_cloud_object,
-                    score: scene_frac * model_frac,
-                    iterations: r.iterations,
-                })
+        let run = |h: &Hypothesis, stages: &[IcpParams]| -> Result<Hypothesis, crate::icp::IcpError> {
+            let Some(i) = h.candidate else { return Ok(*h) };
+            let c = &cands[i];
+            let r = icp_schedule(&coarse_src, &c.coarse, &h.t_cloud_object.inverse(), stages)?;
+            let t_cloud_object = r.t_target_source.inverse();
+            let scene_frac = evaluate(&coarse_src, &c.coarse, &r.t_target_source, coarse_tau).inlier_fraction;
+            let model_frac =
+                evaluate(c.coarse.points(), &coarse_scene, &t_cloud_object, coarse_tau).inlier_fraction;
+            Ok(Hypothesis {
+                candidate: Some(i),
+                t_cloud_object,
+                score: scene_frac * model_frac,
+                iterations: h.iterations + r.iterations,
             })
+        };
+        let by_score =
+            |a: &Hypothesis, b: &Hypothesis| b.score.total_cmp(&a.score).then(a.candidate.cmp(&b.candidate));
+        let starts: Vec<Hypothesis> = chosen
+            .iter()
+            .map(|&i| Hypothesis { candidate: Some(i), t_cloud_object: inits[i], score: 0.0, iterations: 0 })
+            .collect();
+        let (first, rest) = p.coarse.split_first().ok_or(RegistrationError::InvalidParameter {
+            name: "coarse",
+            value: 0.0,
+            why: "need at least one coarse ICP stage",
+        })?;
+        let mut hyps: Vec<Hypothesis> = starts
+            .par_iter()
+            .map(|h| run(h, std::slice::from_ref(first)))
             .collect::<Result<_, _>>()
             .map_err(icp_err)?;
-        hyps.sort_by(|a, b| b.score.total_cmp(&a.score).then(a.candidate.cmp(&b.candidate)));
+        if !rest.is_empty() {
+            hyps.sort_by(by_score);
+            hyps.truncate(p.coarse_keep.max(1));
+            hyps = hyps.par_iter().map(|h| run(h, rest)).collect::<Result<_, _>>().map_err(icp_err)?;
+        }
+        hyps.sort_by(by_score);
         let mut refine: Vec<Hypothesis> = Vec::new();
         if let (Some(prev), true) = (previous, p.prune.enabled) {
             refine.push(Hypothesis {
@@ -254,8 +309,9 @@ impl SegIcp {
             });
         }
         let limit = refine.len() + refine_count.max(1);
-        for h in &hyps {
-            if refine.len() >= limit {
+        let best_score = hyps.first().map_or(0.0, |h| h.score);
+        for (k, h) in hyps.iter().enumerate() {
+            if refine.len() >= limit || (k > 0 && h.score < p.refine_score_ratio * best_score) {
                 break;
             }
             let distinct = refine.iter().all(|o| {
@@ -319,16 +375,21 @@ impl SegIcp {
         let mut t = h.t_cloud_object;
         let mut iterations = h.iterations;
         let mut last = None;
-        for _ in 0..p.fine_rounds.max(1) {
-            let surface = object.render_from(&t, viewpoint);
+        for round in 0..p.fine_rounds.max(1) {
+            let stages = if round == 0 { &p.fine[..] } else { &p.fine[p.fine.len().saturating_sub(1)..] };
+            let surface = object.render_from(&t, viewpoint, p.refine_spacing_m);
             if surface.points.len() < 10 {
                 return Ok(None);
             }
             let target = IcpTarget::new(surface.points, Some(surface.normals))?;
-            let r = icp_schedule(fine_src, &target, &t.inverse(), &p.fine)?;
+            let r = icp_schedule(fine_src, &target, &t.inverse(), stages)?;
+            let moved = pose_error(&r.t_target_source.inverse(), &t, &Symmetry::None);
             t = r.t_target_source.inverse();
             iterations += r.iterations;
             last = Some((target, r));
+            if moved.translation_mm * 1e-3 < p.rerender_m && moved.rotation_deg < p.rerender_deg {
+                break;
+            }
         }
         let Some((target, r)) = last else { return Ok(None) };
         let model = evaluate(target.points(), fine_scene, &t, p.tau_m);
@@ -347,6 +408,17 @@ impl SegIcp {
             icp_inlier_rmse_m: r.inlier_rmse_m,
         }))
     }
+}
+
+/// At most `max` points (at least 10), taken at an even stride (deterministic, keeps the spatial spread of a
+/// voxel-ordered cloud).
+pub(crate) fn stride_cap<T: Copy>(v: Vec<T>, max: usize) -> Vec<T> {
+    let max = max.max(10);
+    if v.len() <= max {
+        return v;
+    }
+    let stride = v.len() as f64 / max as f64;
+    (0..max).map(|k| v[(k as f64 * stride) as usize]).collect()
 }
 
 /// The pose a candidate suggests for a crop with centroid `centroid` seen from `viewpoint`: the candidate's view
