@@ -2,6 +2,7 @@
 
 use nalgebra::{Isometry3, Vector3, Vector6};
 use parry3d_f64::shape::SharedShape;
+use rand::{Rng, SeedableRng};
 
 use super::*;
 use crate::arm::{Arm, Q_READY};
@@ -23,41 +24,60 @@ fn model_has_bodies_and_no_self_collision_at_ready() {
     if let Some(p) = world.min_distance(&frames, 0.0) {
         panic!("self collision at the ready pose: {:?} {}", world.pair_names(&p.kind), p.distance);
     }
-    // Folding the elbow fully onto the shoulder is a self collision.
-    let q = [0.0, 2.0, 0.0, 2.05, 0.0, 2.0, 0.0];
-    a.chain_tcp.frames_into(&q, &mut frames);
-    let p = world.min_distance(&frames, 0.0).expect("folded arm collides with itself");
-    assert!(p.distance <= 0.0);
+    // Random postures: the arm can fold onto itself, and every reported self collision is a real overlap of
+    // bodies at least MIN_FRAME_GAP frames apart.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let mut found = 0;
+    for _ in 0..300 {
+        let q: Vec<f64> = a.chain_tcp.joints.iter().map(|j| rng.random_range(j.lower..=j.upper)).collect();
+        a.chain_tcp.frames_into(&q, &mut frames);
+        for p in world.pairs_within(&frames, 0.0).to_vec() {
+            if let PairKind::SelfCollision { a: i, b: k } = p.kind {
+                let (bi, bk) = (&a.collision.bodies[i], &a.collision.bodies[k]);
+                assert!((bi.frame.order() - bk.frame.order()).abs() >= MIN_FRAME_GAP);
+                let hit = parry3d_f64::query::intersection_test(
+                    &to_pose(&a.collision.body_pose(i, &frames)),
+                    &*bi.shape,
+                    &to_pose(&a.collision.body_pose(k, &frames)),
+                    &*bk.shape,
+                )
+                .unwrap()
+                .intersecting;
+                assert!(hit && p.distance <= 1e-9, "{:?} at {}", world.pair_names(&p.kind), p.distance);
+                found += 1;
+            }
+        }
+    }
+    assert!(found > 0, "no self collision in 300 random postures");
 }
 
 #[test]
 fn distance_rows_match_finite_differences() {
     let a = arm();
     let mut world = CollisionWorld::new(a.collision.clone(), a.t_world_base);
-    // A box 4 cm in front of the TCP at the ready pose.
+    // A ball in front of the TCP at the ready pose (curved, so every pair's closest points are unique and the
+    // distance is differentiable; flat face-to-face contacts have one-sided derivatives).
     let t_world_tcp = a.world_tcp(&Q_READY);
     let centre = t_world_tcp.translation.vector + Vector3::new(0.12, 0.0, -0.05);
-    world.add_obstacle(
-        "box",
-        &Isometry3::translation(centre.x, centre.y, centre.z),
-        SharedShape::cuboid(0.05, 0.2, 0.05),
-    );
+    world.add_obstacle("box", &Isometry3::translation(centre.x, centre.y, centre.z), SharedShape::ball(0.05));
     let chain = &a.chain_tcp;
     let mut frames = vec![Isometry3::identity(); 7];
     let mut rows = DistanceRows::new(7);
     chain.frames_into(&Q_READY, &mut frames);
     let n = world.distance_rows(chain, &frames, 0.3, &mut rows);
     assert!(n > 0);
-    // Check the closest row against the change of the minimum distance to the box.
+    // Check the closest row against finite differences of its pair's distance.
     let (imin, _) = (0..n).map(|i| (i, rows.distance(i))).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
     let g = rows.gradient(imin).to_vec();
+    // Rows follow the order of the pairs; follow that same pair under perturbation (the fingers tie).
+    let kind = world.pairs_within(&frames, 0.3)[imin].kind;
     let d0 = rows.distance(imin);
     let h = 1e-6;
     for k in 0..7 {
         let mut q = Q_READY;
         q[k] += h;
         chain.frames_into(&q, &mut frames);
-        let d1 = world.min_distance(&frames, 0.3).unwrap().distance;
+        let d1 = world.pairs_within(&frames, 0.3).iter().find(|p| p.kind == kind).unwrap().distance;
         let fd = (d1 - d0) / h;
         assert!((fd - g[k]).abs() < 1e-3, "joint {k}: fd {fd} vs {}", g[k]);
     }
