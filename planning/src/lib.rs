@@ -4,6 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod arm;
+pub mod bench;
 pub mod collision;
 pub mod diffik;
 pub mod error;
