@@ -10,5 +10,6 @@ pub mod diffik;
 pub mod error;
 pub mod ik;
 pub mod kinematics;
+pub mod trajectory;
 
 pub use error::PlanningError;
