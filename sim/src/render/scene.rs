@@ -2,6 +2,7 @@
 
 use std::sync::Arc;
 
+use image::GrayImage;
 use nalgebra::{Isometry3, Vector3};
 use scenes::TriMesh;
 
@@ -46,7 +47,7 @@ pub fn is_closed(mesh: &TriMesh) -> bool {
     edges.iter().all(|&(a, b)| edges.binary_search(&(b, a)).is_ok())
 }
 
-/// A procedural surface pattern, evaluated at the surface point in the item frame (so it moves with the item).
+/// A surface pattern, evaluated at the surface point in the item frame (so it moves with the item).
 #[derive(Clone, Debug, PartialEq)]
 pub enum ItemTexture {
     /// A 3-D checkerboard of cubes with side `cell_m` metres, alternating `color` and `other`.
@@ -66,23 +67,22 @@ pub enum ItemTexture {
         /// Seed of the noise lattice.
         seed: u64,
     },
-    /// A grey image printed on a plane of the item (a calibration target): the surface point is projected
-    /// onto the plane through `origin_m` spanned by the unit vectors `u_axis` (image columns) and `v_axis`
-    /// (image rows), item frame; the image covers `size_m` = (along u, along v) metres from the origin, texel
-    /// (i, j) the square `[i, i+1) x [j, j+1)` of `size_m / image size`; bilinear sampling between texel
-    /// centres. Albedo = `color` x grey / 255; outside the image, `color`.
+    /// A grey image printed on a plane of the item (a label, a calibration target): albedo = colour × the
+    /// bilinearly sampled image value / 255; outside the print the plain colour.
     Planar {
-        /// The printed image (0 = black ink, 255 = white).
-        image: Arc<image::GrayImage>,
-        /// Item-frame position of the image's top-left corner (m).
+        /// The printed image (row 0 at `origin_m`, columns along `u_axis`).
+        image: Arc<GrayImage>,
+        /// Item-frame position of the image's top-left corner (outer corner of texel (0, 0)), metres.
         origin_m: [f64; 3],
-        /// Item-frame unit direction of increasing column.
+        /// Unit item-frame direction of image columns (+u).
         u_axis: [f64; 3],
-        /// Item-frame unit direction of increasing row.
+        /// Unit item-frame direction of image rows (+v).
         v_axis: [f64; 3],
-        /// Printed size (m) along u and v.
+        /// Printed width and height, metres.
         size_m: [f64; 2],
     },
+    /// A pattern from a scene file ([`scenes::Texture`]: checker, stripes, noise).
+    Scene(scenes::Texture),
 }
 
 impl ItemTexture {
@@ -104,22 +104,24 @@ impl ItemTexture {
             ItemTexture::Planar { image, origin_m, u_axis, v_axis, size_m } => {
                 let d = p_item.coords - Vector3::from(*origin_m);
                 let (w, h) = (image.width() as f64, image.height() as f64);
-                let s = d.dot(&Vector3::from(*u_axis)) / size_m[0] * w - 0.5;
-                let t = d.dot(&Vector3::from(*v_axis)) / size_m[1] * h - 0.5;
-                if !(s > -0.5 && t > -0.5 && s < w - 0.5 && t < h - 0.5) {
+                // Texel centres at half-integers: continuous image coordinates minus 0.5.
+                let x = d.dot(&Vector3::from(*u_axis)) / size_m[0] * w - 0.5;
+                let y = d.dot(&Vector3::from(*v_axis)) / size_m[1] * h - 0.5;
+                if !(x >= -0.5 && y >= -0.5 && x <= w - 0.5 && y <= h - 0.5) {
                     return color;
                 }
-                let texel = |i: f64, j: f64| {
-                    let (i, j) = (i.clamp(0.0, w - 1.0) as u32, j.clamp(0.0, h - 1.0) as u32);
-                    image.get_pixel(i, j).0[0] as f32
+                let (x0, y0) = (x.floor(), y.floor());
+                let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+                let at = |a: f64, b: f64| {
+                    let (a, b) = (a.clamp(0.0, w - 1.0) as u32, b.clamp(0.0, h - 1.0) as u32);
+                    image.get_pixel(a, b)[0] as f32 / 255.0
                 };
-                let (i0, j0) = (s.floor(), t.floor());
-                let (fs, ft) = ((s - i0) as f32, (t - j0) as f32);
-                let g = (1.0 - ft) * ((1.0 - fs) * texel(i0, j0) + fs * texel(i0 + 1.0, j0))
-                    + ft * ((1.0 - fs) * texel(i0, j0 + 1.0) + fs * texel(i0 + 1.0, j0 + 1.0));
-                let f = g / 255.0;
-                [color[0] * f, color[1] * f, color[2] * f]
+                let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1.0, y0) * fx;
+                let bottom = at(x0, y0 + 1.0) * (1.0 - fx) + at(x0 + 1.0, y0 + 1.0) * fx;
+                let g = top * (1.0 - fy) + bottom * fy;
+                [color[0] * g, color[1] * g, color[2] * g]
             }
+            ItemTexture::Scene(t) => t.albedo(color, p_item),
         }
     }
 }
@@ -184,6 +186,24 @@ impl RenderScene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn planar_texture_samples_the_print() {
+        let mut img = GrayImage::new(4, 2);
+        img.put_pixel(3, 1, image::Luma([255]));
+        let t = ItemTexture::Planar {
+            image: Arc::new(img),
+            origin_m: [0.0; 3],
+            u_axis: [1.0, 0.0, 0.0],
+            v_axis: [0.0, 1.0, 0.0],
+            size_m: [0.4, 0.2],
+        };
+        let at = |x: f64, y: f64| t.albedo([1.0; 3], &nalgebra::Point3::new(x, y, 0.0))[0];
+        assert!((at(0.35, 0.15) - 1.0).abs() < 1e-6); // centre of texel (3, 1)
+        assert!(at(0.05, 0.05).abs() < 1e-6); // texel (0, 0)
+        assert!((at(0.3, 0.15) - 0.5).abs() < 1e-6); // half way between texels 2 and 3
+        assert_eq!(at(0.5, 0.1), 1.0); // off the print
+    }
 
     #[test]
     fn value_noise_is_bounded_and_deterministic() {
