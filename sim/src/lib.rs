@@ -4,6 +4,7 @@
 //! - [`kinect`]: the Kinect1 simulator (IR depth with the structured-light noise model, RGB, ground truth).
 
 pub mod calib_target;
+pub mod dataset;
 pub mod kinect;
 pub mod physics;
 pub mod render;
