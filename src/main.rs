@@ -1,5 +1,43 @@
 //! `dsr`: the SegICP-DSR command line.
+//!
+//! Each subcommand lives in its own module under `commands/`; adding one is one variant in [`Command`] plus
+//! one match arm in `main`.
 
-fn main() {
-    println!("dsr");
+mod commands;
+
+use clap::{Parser, Subcommand};
+use tracing_subscriber::EnvFilter;
+
+/// SegICP-DSR in simulation: Kinect1 simulator, dense semantic reconstruction, registration, manipulation.
+#[derive(Debug, Parser)]
+#[command(name = "dsr", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Render simulated Kinect1 frames of a scene into a frame directory.
+    Render(commands::render::RenderArgs),
+    /// Benchmarks.
+    Bench(commands::bench::BenchArgs),
+    /// Render a segmentation dataset of randomised oil-change scenes (train / held-out).
+    Dataset(commands::dataset::DatasetArgs),
+    /// Segment a frame directory with the CNN (or the oracle): label PNGs, overlays, IoU.
+    Segment(commands::segment::SegmentArgs),
+}
+
+fn main() -> anyhow::Result<()> {
+    // Logs go to stderr; RUST_LOG overrides the default level (e.g. RUST_LOG=debug).
+    tracing_subscriber::fmt()
+        .with_env_filter(EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")))
+        .with_writer(std::io::stderr)
+        .init();
+    match Cli::parse().command {
+        Command::Render(args) => commands::render::run(&args),
+        Command::Bench(args) => commands::bench::run(&args),
+        Command::Dataset(args) => commands::dataset::run(&args),
+        Command::Segment(args) => commands::segment::run(&args),
+    }
 }

@@ -1,0 +1,25 @@
+//! `dsr bench ...`: benchmarks, one module per subject.
+
+pub mod render;
+
+use clap::{Args, Subcommand};
+
+/// Arguments of `dsr bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    what: BenchWhat,
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchWhat {
+    /// Renderer and Kinect simulator throughput (comparable with Open3D's RaycastingScene).
+    Render(render::RenderBenchArgs),
+}
+
+/// Runs `dsr bench`.
+pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    match &args.what {
+        BenchWhat::Render(a) => render::run(a),
+    }
+}

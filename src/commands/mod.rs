@@ -1,0 +1,6 @@
+//! The `dsr` subcommands, one module each.
+
+pub mod bench;
+pub mod dataset;
+pub mod render;
+pub mod segment;
