@@ -24,8 +24,6 @@ enum Command {
     Bench(commands::bench::BenchArgs),
     /// Render a segmentation dataset of randomised oil-change scenes (train / held-out).
     Dataset(commands::dataset::DatasetArgs),
-    /// Segment a frame directory with the CNN (or the oracle): label PNGs, overlays, IoU.
-    Segment(commands::segment::SegmentArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -38,6 +36,5 @@ fn main() -> anyhow::Result<()> {
         Command::Render(args) => commands::render::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
         Command::Dataset(args) => commands::dataset::run(&args),
-        Command::Segment(args) => commands::segment::run(&args),
     }
 }

@@ -3,4 +3,3 @@
 pub mod bench;
 pub mod dataset;
 pub mod render;
-pub mod segment;
