@@ -68,9 +68,11 @@ pub struct IcpParams {
     pub max_correspondence_m: f64,
     /// Upper bound on iterations (each: one nearest-neighbour pass and one pose update).
     pub max_iterations: usize,
-    /// Stop when both the inlier fraction and the inlier RMSE change by less than this fraction of their value
-    /// between consecutive iterations (Open3D's `relative_fitness` / `relative_rmse`, as one number).
-    pub min_relative_change: f64,
+    /// Stop when the inlier fraction changes by less than this (absolute, 0..1) between consecutive
+    /// iterations ... (Open3D's `relative_fitness`, which is in fact an absolute difference)
+    pub min_fraction_change: f64,
+    /// ... and the inlier RMSE by less than this, metres (Open3D's `relative_rmse`, likewise absolute).
+    pub min_rmse_change_m: f64,
     /// Also stop when the pose update moves less than this (metres, translation at the source centroid).
     pub min_step_m: f64,
     /// ... and rotates less than this (radians).
@@ -86,14 +88,15 @@ pub struct IcpParams {
 }
 
 impl Default for IcpParams {
-    /// Point-to-plane, 2 cm gate, 30 iterations, 1e-6 relative change, 1 µm / 1 µrad steps, no trimming, Huber at
+    /// Point-to-plane, 2 cm gate, 30 iterations, stop on changes below 1e-6 (fraction) and 1 µm (RMSE), 1 µm / 1 µrad steps, no trimming, Huber at
     /// 5 mm, exact nearest neighbours.
     fn default() -> Self {
         Self {
             method: IcpMethod::PointToPlane,
             max_correspondence_m: 0.02,
             max_iterations: 30,
-            min_relative_change: 1e-6,
+            min_fraction_change: 1e-6,
+            min_rmse_change_m: 1e-6,
             min_step_m: 1e-6,
             min_step_rad: 1e-6,
             trim_fraction: 0.0,

@@ -86,7 +86,7 @@ fn check(source: &[Point3<f64>], target: &IcpTarget, params: &IcpParams) -> Resu
     Ok(())
 }
 
-/// Sums for one Gauss-Newton or Kabsch step.
+/// Sums for one Gauss-Newton or Kabsch step, plus the inlier statistics of the pass.
 #[derive(Clone)]
 struct Sums {
     h: Matrix6<f64>,
@@ -95,7 +95,11 @@ struct Sums {
     p: Vector3<f64>,
     q: Vector3<f64>,
     pq: Matrix3<f64>,
+    /// Correspondences used in the step.
     n: usize,
+    /// Inliers (within the gate) and their summed squared distance, before trimming.
+    inliers: usize,
+    sum_d2: f64,
 }
 
 impl Sums {
@@ -108,9 +112,12 @@ impl Sums {
             q: Vector3::zeros(),
             pq: Matrix3::zeros(),
             n: 0,
+            inliers: 0,
+            sum_d2: 0.0,
         }
     }
-    fn add(mut self, o: Sums) -> Sums {
+
+    fn merge(mut self, o: Sums) -> Sums {
         self.h += o.h;
         self.g += o.g;
         self.w += o.w;
@@ -118,8 +125,142 @@ impl Sums {
         self.q += o.q;
         self.pq += o.pq;
         self.n += o.n;
+        self.inliers += o.inliers;
+        self.sum_d2 += o.sum_d2;
         self
     }
+
+    /// Adds one correspondence: moved source point `p`, target point `q` with normal `n`, squared distance
+    /// `d2`, linearised about `c`.
+    #[inline]
+    fn push(
+        &mut self,
+        params: &IcpParams,
+        p: &Point3<f64>,
+        q: &Point3<f64>,
+        n: &Vector3<f64>,
+        d2: f64,
+        c: &Point3<f64>,
+    ) {
+        match params.method {
+            IcpMethod::PointToPlane => {
+                let r = n.dot(&(p - q));
+                let w = params.robust.weight(r);
+                if w <= 0.0 {
+                    return;
+                }
+                let a = (p - c).cross(n);
+                let jac = Vector6::new(a.x, a.y, a.z, n.x, n.y, n.z);
+                // Rank-one update of the upper triangle only; mirrored once per step.
+                for j in 0..6 {
+                    let wj = w * jac[j];
+                    for i in 0..=j {
+                        self.h[(i, j)] += wj * jac[i];
+                    }
+                    self.g[j] += wj * r;
+                }
+            }
+            IcpMethod::PointToPoint => {
+                let w = params.robust.weight(d2.sqrt());
+                if w <= 0.0 {
+                    return;
+                }
+                let (pc, qc) = (p - c, q - c);
+                self.w += w;
+                self.p += pc * w;
+                self.q += qc * w;
+                self.pq += pc * qc.transpose() * w;
+            }
+        }
+        self.n += 1;
+    }
+
+    fn mirror(&mut self) {
+        for j in 0..6 {
+            for i in 0..j {
+                self.h[(j, i)] = self.h[(i, j)];
+            }
+        }
+    }
+
+    fn evaluation(&self, total: usize) -> Evaluation {
+        Evaluation {
+            inliers: self.inliers,
+            inlier_fraction: if total == 0 { 0.0 } else { self.inliers as f64 / total as f64 },
+            inlier_rmse_m: if self.inliers > 0 { (self.sum_d2 / self.inliers as f64).sqrt() } else { 0.0 },
+        }
+    }
+}
+
+/// One pass without trimming: nearest neighbours and the step's sums together.
+fn fused_pass(
+    source: &[Point3<f64>],
+    target: &IcpTarget,
+    t: &Isometry3<f64>,
+    c: &Point3<f64>,
+    params: &IcpParams,
+) -> Sums {
+    let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
+    let tgt = target.points();
+    let normals = target.normals();
+    let chunk = |pts: &[Point3<f64>]| {
+        let mut acc = Sums::zero();
+        for s in pts {
+            let p = t * s;
+            let (j, d2) =
+                if params.approximate_nearest { target.nearest_approx(&p) } else { target.nearest(&p) };
+            if d2 <= max_d2 {
+                acc.inliers += 1;
+                acc.sum_d2 += d2;
+                let n = normals.map_or_else(Vector3::z, |n| n[j]);
+                acc.push(params, &p, &tgt[j], &n, d2, c);
+            }
+        }
+        acc
+    };
+    if source.len() >= PAR_MIN {
+        // Accumulate in place per chunk (moving the ~0.5 kB sums through a fold per point costs more than the
+        // arithmetic), then merge the chunks.
+        source.par_chunks(PAR_MIN / 2).map(chunk).reduce(Sums::zero, Sums::merge)
+    } else {
+        chunk(source)
+    }
+}
+
+/// One pass with trimming: correspondences first, then the sums over the kept ones.
+fn trimmed_pass(
+    source: &[Point3<f64>],
+    target: &IcpTarget,
+    t: &Isometry3<f64>,
+    c: &Point3<f64>,
+    params: &IcpParams,
+    needed: usize,
+) -> Sums {
+    let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
+    let pairs = correspond(source, target, t, max_d2, params.approximate_nearest);
+    let ev = stats(&pairs);
+    let mut d2: Vec<f64> = pairs.iter().flatten().map(|&(_, d)| d).collect();
+    let mut limit = f64::INFINITY;
+    if !d2.is_empty() {
+        let keep = (((1.0 - params.trim_fraction) * d2.len() as f64).ceil() as usize)
+            .clamp(needed.min(d2.len()), d2.len());
+        let (_, &mut l, _) = d2.select_nth_unstable_by(keep.max(1) - 1, |a, b| a.total_cmp(b));
+        limit = l;
+    }
+    let tgt = target.points();
+    let normals = target.normals();
+    let mut acc = Sums::zero();
+    for (i, pair) in pairs.iter().enumerate() {
+        if let Some((j, d2)) = *pair {
+            if d2 <= limit {
+                let n = normals.map_or_else(Vector3::z, |n| n[j as usize]);
+                acc.push(params, &(t * source[i]), &tgt[j as usize], &n, d2, c);
+            }
+        }
+    }
+    acc.inliers = ev.inliers;
+    acc.sum_d2 = ev.inlier_rmse_m * ev.inlier_rmse_m * ev.inliers as f64;
+    acc
 }
 
 /// Runs ICP from `init_t_target_source`, moving `source` onto `target`.
@@ -130,96 +271,56 @@ pub fn icp(
     params: &IcpParams,
 ) -> Result<IcpResult, IcpError> {
     check(source, target, params)?;
-    let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
     let centroid_source =
         Point3::from(source.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / source.len() as f64);
     let mut t = *init_t_target_source;
     let mut prev: Option<Evaluation> = None;
+    let mut at_pose: Option<Evaluation> = None;
     let mut iterations = 0;
     let mut converged = false;
-    let normals = target.normals();
+    let needed = if params.method == IcpMethod::PointToPlane { 6 } else { 3 };
     while iterations < params.max_iterations {
-        let mut pairs = correspond(source, target, &t, max_d2, params.approximate_nearest);
-        let ev = stats(&pairs);
+        // Linearise about the moved source centroid, for conditioning.
+        let c = t * centroid_source;
+        let mut sums = if params.trim_fraction > 0.0 {
+            trimmed_pass(source, target, &t, &c, params, needed)
+        } else {
+            fused_pass(source, target, &t, &c, params)
+        };
+        let ev = sums.evaluation(source.len());
+        // Approximate passes do not give exact metrics, so they are never reported.
+        at_pose = (!params.approximate_nearest).then_some(ev);
         if let Some(pe) = prev {
-            let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-12);
-            if rel(ev.inlier_fraction, pe.inlier_fraction) < params.min_relative_change
-                && rel(ev.inlier_rmse_m, pe.inlier_rmse_m) < params.min_relative_change
+            if (ev.inlier_fraction - pe.inlier_fraction).abs() < params.min_fraction_change
+                && (ev.inlier_rmse_m - pe.inlier_rmse_m).abs() < params.min_rmse_change_m
             {
                 converged = true;
                 break;
             }
         }
         prev = Some(ev);
-        let needed = if params.method == IcpMethod::PointToPlane { 6 } else { 3 };
-        if ev.inliers < needed {
+        if sums.n < needed {
             break;
         }
-        if params.trim_fraction > 0.0 {
-            let mut d2: Vec<f64> = pairs.iter().flatten().map(|&(_, d)| d).collect();
-            let keep = ((1.0 - params.trim_fraction) * d2.len() as f64).ceil() as usize;
-            let keep = keep.clamp(needed, d2.len());
-            let (_, &mut limit, _) = d2.select_nth_unstable_by(keep - 1, |a, b| a.total_cmp(b));
-            for p in pairs.iter_mut() {
-                if matches!(p, Some((_, d)) if *d > limit) {
-                    *p = None;
-                }
-            }
-        }
-        // Linearise about the moved source centroid, for conditioning.
-        let c = t * centroid_source;
-        let robust = params.robust;
-        let tgt = target.points();
-        let term = |(i, pair): (usize, &Option<(u32, f64)>)| {
-            let mut s = Sums::zero();
-            let Some((j, d2)) = *pair else { return s };
-            let p = t * source[i];
-            let q = tgt[j as usize];
-            match params.method {
-                IcpMethod::PointToPlane => {
-                    let n = normals.map(|n| n[j as usize]).unwrap_or_else(Vector3::z);
-                    let r = n.dot(&(p - q));
-                    let w = robust.weight(r);
-                    let a = (p - c).cross(&n);
-                    let jac = Vector6::new(a.x, a.y, a.z, n.x, n.y, n.z);
-                    s.h = jac * jac.transpose() * w;
-                    s.g = jac * (w * r);
-                }
-                IcpMethod::PointToPoint => {
-                    let w = robust.weight(d2.sqrt());
-                    let (pc, qc) = (p - c, q - c);
-                    s.w = w;
-                    s.p = pc * w;
-                    s.q = qc * w;
-                    s.pq = pc * qc.transpose() * w;
-                }
-            }
-            s.n = 1;
-            s
-        };
-        let sums = if source.len() >= PAR_MIN {
-            pairs
-                .par_iter()
-                .enumerate()
-                .with_min_len(PAR_MIN / 2)
-                .fold(Sums::zero, |a, x| a.add(term(x)))
-                .reduce(Sums::zero, Sums::add)
-        } else {
-            pairs.iter().enumerate().fold(Sums::zero(), |a, x| a.add(term(x)))
-        };
+        sums.mirror();
         let step = match params.method {
             IcpMethod::PointToPlane => gauss_newton_step(&sums, &c),
             IcpMethod::PointToPoint => kabsch_step(&sums, &c),
         };
         let Some((inc, rot, trans)) = step else { break };
         t = inc * t;
+        at_pose = None;
         iterations += 1;
         if rot < params.min_step_rad && trans < params.min_step_m {
             converged = true;
             break;
         }
     }
-    let ev = evaluate(source, target, &t, params.max_correspondence_m);
+    // The metrics at the returned pose: from the last pass when it was taken there, else one more pass.
+    let ev = match at_pose {
+        Some(ev) => ev,
+        None => evaluate(source, target, &t, params.max_correspondence_m),
+    };
     Ok(IcpResult {
         t_target_source: t,
         inlier_fraction: ev.inlier_fraction,

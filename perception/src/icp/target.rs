@@ -86,3 +86,25 @@ impl IcpTarget {
         (r.item as usize, r.distance)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn planar_and_duplicate_points_build_and_query_exactly() {
+        // 10k points on the plane x = 0.1 (all equal on one axis), each one twice.
+        let mut pts = Vec::new();
+        for i in 0..100 {
+            for j in 0..50 {
+                let p = Point3::new(0.1, i as f64 * 0.002, j as f64 * 0.002);
+                pts.push(p);
+                pts.push(p);
+            }
+        }
+        let t = IcpTarget::new(pts.clone(), None).unwrap();
+        let (k, d2) = t.nearest(&Point3::new(0.103, 0.0501, 0.0301));
+        assert!((d2 - (0.003f64.powi(2) + 0.0001f64.powi(2) * 2.0)).abs() < 1e-12, "{d2}");
+        assert!((pts[k] - Point3::new(0.1, 0.05, 0.03)).norm() < 1e-12);
+    }
+}

@@ -87,7 +87,8 @@ impl Default for SegIcpParams {
     fn default() -> Self {
         let p2pl = IcpParams {
             method: IcpMethod::PointToPlane,
-            min_relative_change: 1e-4,
+            min_fraction_change: 1e-4,
+            min_rmse_change_m: 1e-6,
             min_step_m: 1e-5,
             min_step_rad: 1e-5,
             ..IcpParams::default()
