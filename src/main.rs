@@ -4,6 +4,8 @@
 //! one match arm in `main`.
 
 mod commands;
+mod pipeline;
+mod report;
 
 use clap::{Parser, Subcommand};
 use tracing_subscriber::EnvFilter;
@@ -18,6 +20,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The main job: sweep the head over the scene, estimate object poses with SegICP and SegICP-DSR, report.
+    Demo(commands::demo::DemoArgs),
     /// Render simulated Kinect1 frames of a scene into a frame directory.
     Render(commands::render::RenderArgs),
     /// Benchmarks.
@@ -33,6 +37,7 @@ fn main() -> anyhow::Result<()> {
         .with_writer(std::io::stderr)
         .init();
     match Cli::parse().command {
+        Command::Demo(args) => commands::demo::run(&args),
         Command::Render(args) => commands::render::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
         Command::Dataset(args) => commands::dataset::run(&args),

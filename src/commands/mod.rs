@@ -2,4 +2,5 @@
 
 pub mod bench;
 pub mod dataset;
+pub mod demo;
 pub mod render;

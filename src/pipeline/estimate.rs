@@ -1,0 +1,231 @@
+//! Perception as the robot runs it: joint state + depth + labels -> object poses in the world, by SegICP on one
+//! frame and by SegICP on the fused semantic map (SegICP-DSR).
+//!
+//! Perception never reads the simulator's truth: the camera pose comes from the published joint state through
+//! the robot's kinematics and the (nominal, calibrated or oracle) camera parameters; labels come from a
+//! [`LabelSource`]. Oracle sources are named in every record.
+
+use std::time::Instant;
+
+use anyhow::Context;
+use image::GrayImage;
+use nalgebra::Isometry3;
+use perception::candidates::CandidateParams;
+use perception::cloud::{crop_label, DepthParams, DepthProjector, PointCloud, Viewpoint};
+use perception::registration::{ObjectModel, PoseEstimate, SegIcp, SegIcpParams, Symmetry};
+use robots::models::system;
+use robots::sensor::{Frame, JointState};
+use robots::{Kinect1Rig, SystemModel};
+use scenes::{ObjectClass, ObjectKind};
+use serde::{Deserialize, Serialize};
+
+/// Where the label images come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LabelSource {
+    /// The simulator's true label image (an oracle segmentation).
+    Oracle,
+}
+
+/// Where the camera parameters come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CalibrationSource {
+    /// The device's nominal (factory) parameters: what an uncalibrated robot uses.
+    Nominal,
+    /// A calibration file fitted by `dsr calibrate`.
+    Calibrated,
+    /// The simulator's true device (an oracle calibration).
+    Oracle,
+}
+
+/// The registration method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Method {
+    /// SegICP on the current frame alone.
+    #[serde(rename = "segicp")]
+    SegIcp,
+    /// SegICP on the dense semantic map fused up to the current frame.
+    #[serde(rename = "segicp-dsr")]
+    SegIcpDsr,
+}
+
+impl Method {
+    /// Display name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::SegIcp => "SegICP",
+            Method::SegIcpDsr => "SegICP-DSR",
+        }
+    }
+}
+
+/// The objects perception registers, with their symmetry (errors and pruning are symmetry-aware).
+pub fn tracked_objects() -> Vec<(&'static str, ObjectKind, Symmetry)> {
+    vec![
+        ("engine", ObjectKind::Engine, Symmetry::None),
+        ("funnel", ObjectKind::Funnel, Symmetry::about_z()),
+        ("oil_bottle", ObjectKind::OilBottle, Symmetry::discrete_about_z(2)),
+    ]
+}
+
+/// One object's estimate from one method.
+#[derive(Clone, Debug)]
+pub struct ObjectEstimate {
+    /// Object name.
+    pub object: String,
+    /// Class.
+    pub class: ObjectClass,
+    /// `T_world_object` estimated, or why there is none.
+    pub t_world_object: Result<Isometry3<f64>, String>,
+    /// The estimator's own output (cloud frame, metric, diagnostics), when it ran.
+    pub estimate: Option<PoseEstimate>,
+    /// Points in the object's crop.
+    pub crop_points: usize,
+    /// Wall time of crop + registration, ms.
+    pub ms: f64,
+}
+
+/// The robot's perception: kinematics, believed camera parameters, object models with cached candidates.
+pub struct Perceiver {
+    /// The camera parameters perception believes.
+    pub rig: Kinect1Rig,
+    /// Where `rig` came from.
+    pub calibration: CalibrationSource,
+    /// Where labels come from.
+    pub labels: LabelSource,
+    /// Pose of the robot base in the world (the robot's installation, not object truth).
+    pub t_world_base: Isometry3<f64>,
+    sys: SystemModel,
+    projector: DepthProjector,
+    /// Object models (mesh + candidates), in [`tracked_objects`] order.
+    pub models: Vec<ObjectModel>,
+    segicp: SegIcp,
+}
+
+impl Perceiver {
+    /// Builds models and candidate caches (the expensive part, done once).
+    pub fn new(
+        rig: Kinect1Rig,
+        calibration: CalibrationSource,
+        labels: LabelSource,
+        t_world_base: Isometry3<f64>,
+    ) -> anyhow::Result<Self> {
+        let projector = DepthProjector::new(rig.ir, rig.rgb, rig.t_ir_rgb.inverse());
+        let models = tracked_objects()
+            .into_iter()
+            .map(|(name, kind, symmetry)| {
+                ObjectModel::new(name, kind.class(), &kind.mesh(), symmetry, &CandidateParams::default())
+                    .with_context(|| format!("building the {name} model"))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(Self {
+            rig,
+            calibration,
+            labels,
+            t_world_base,
+            sys: system(),
+            projector,
+            models,
+            segicp: SegIcp::new(SegIcpParams::default()),
+        })
+    }
+
+    /// `T_world_rgb` from the published joint state: base pose, head kinematics, the believed extrinsic.
+    pub fn t_world_rgb(&self, joints: &JointState) -> anyhow::Result<Isometry3<f64>> {
+        let mut q = self.sys.tree.zero_q();
+        for (name, &value) in joints.names.iter().zip(&joints.positions) {
+            if let Some(i) = self.sys.tree.q_index(name) {
+                q[i] = value;
+            }
+        }
+        let t_base_ir = self.sys.tree.link_pose(&q, self.sys.links.kinect_ir);
+        Ok(self.t_world_base * t_base_ir * self.rig.t_ir_rgb)
+    }
+
+    /// The frame's labelled cloud in the RGB camera frame.
+    pub fn frame_cloud(&self, frame: &Frame, labels: &GrayImage) -> anyhow::Result<PointCloud> {
+        self.projector
+            .points_from_depth_mm(&frame.depth_mm, Some(labels), &DepthParams::default())
+            .with_context(|| format!("frame {}: depth to points", frame.index))
+    }
+
+    /// SegICP on one frame: every tracked object, with `previous` estimates (world frame, same order as
+    /// [`Perceiver::models`]) for pruning.
+    pub fn single_frame(
+        &self,
+        frame: &Frame,
+        labels: &GrayImage,
+        previous: &[Option<Isometry3<f64>>],
+    ) -> anyhow::Result<Vec<ObjectEstimate>> {
+        let t_world_rgb = self.t_world_rgb(&frame.joints)?;
+        let cloud = self.frame_cloud(frame, labels)?;
+        Ok(self
+            .models
+            .iter()
+            .enumerate()
+            .map(|(i, model)| {
+                let prev = previous.get(i).copied().flatten().map(|t_world_object| {
+                    PoseEstimate::oracle(&model.name, model.class, t_world_rgb.inverse() * t_world_object)
+                });
+                self.register(model, &cloud, &t_world_rgb, prev.as_ref())
+            })
+            .collect())
+    }
+
+    /// SegICP on a world-frame labelled cloud (the fused map), seen from `viewpoint` (world frame).
+    pub fn fused(&self, cloud_world: &PointCloud, previous: &[Option<Isometry3<f64>>]) -> Vec<ObjectEstimate> {
+        self.models
+            .iter()
+            .enumerate()
+            .map(|(i, model)| {
+                let prev = previous
+                    .get(i)
+                    .copied()
+                    .flatten()
+                    .map(|t| PoseEstimate::oracle(&model.name, model.class, t));
+                self.register(model, cloud_world, &Isometry3::identity(), prev.as_ref())
+            })
+            .collect()
+    }
+
+    fn register(
+        &self,
+        model: &ObjectModel,
+        cloud: &PointCloud,
+        t_world_cloud: &Isometry3<f64>,
+        previous: Option<&PoseEstimate>,
+    ) -> ObjectEstimate {
+        let t0 = Instant::now();
+        let crop = crop_label(cloud, model.class.id());
+        let crop_points = crop.len();
+        let result = self.segicp.estimate(&crop, model, previous);
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        match result {
+            Ok(est) => ObjectEstimate {
+                object: model.name.clone(),
+                class: model.class,
+                t_world_object: Ok(t_world_cloud * est.t_cloud_object),
+                estimate: Some(est),
+                crop_points,
+                ms,
+            },
+            Err(e) => ObjectEstimate {
+                object: model.name.clone(),
+                class: model.class,
+                t_world_object: Err(e.to_string()),
+                estimate: None,
+                crop_points,
+                ms,
+            },
+        }
+    }
+}
+
+/// A world-frame viewpoint for a fused cloud seen from a camera at `t_world_camera` (optical frame).
+pub fn world_viewpoint(t_world_camera: &Isometry3<f64>) -> Viewpoint {
+    Viewpoint {
+        origin: t_world_camera * nalgebra::Point3::origin(),
+        up: nalgebra::Unit::new_normalize(t_world_camera * -nalgebra::Vector3::y()),
+    }
+}
