@@ -70,6 +70,24 @@ impl DepthProjector {
         Self { ir, rgb, t_rgb_ir, rays }
     }
 
+    /// A projector for a Kinect1 rig (its IR and RGB cameras and the RGB camera's pose in the IR frame). Pass
+    /// the calibrated rig; in simulation the frame's true rig is an oracle calibration.
+    pub fn from_rig(rig: &robots::Kinect1Rig) -> Self {
+        Self::new(rig.ir, rig.rgb, rig.t_rgb_ir())
+    }
+
+    /// Unprojects `depth_mm` with `labels` and keeps the points of label `id` (e.g. `ObjectClass::id`): the
+    /// object's crop, in the RGB camera frame.
+    pub fn crop_from_depth_mm(
+        &self,
+        depth_mm: &ImageBuffer<Luma<u16>, Vec<u16>>,
+        labels: &GrayImage,
+        id: u8,
+        params: &DepthParams,
+    ) -> Result<PointCloud, CloudError> {
+        Ok(super::crop_label(&self.points_from_depth_mm(depth_mm, Some(labels), params)?, id))
+    }
+
     /// The IR (depth) camera.
     pub fn ir(&self) -> &CameraModel {
         &self.ir

@@ -6,7 +6,7 @@ use crate::candidates::{
 };
 use crate::cloud::Viewpoint;
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
-use scenes::{ObjectClass, TriMesh};
+use scenes::{ObjectClass, ObjectKind, TriMesh};
 use serde::{Deserialize, Serialize};
 
 /// Rotational symmetry of an object, in its own frame.
@@ -74,6 +74,18 @@ impl ObjectModel {
         let mesh = PreparedMesh::new(name, mesh).map_err(err)?;
         let candidates = CandidateSet::build(&mesh, params).map_err(err)?;
         Ok(Self { name: name.to_string(), class, symmetry, mesh, candidates })
+    }
+
+    /// The model of a scene object kind with its symmetry: the engine has none; the funnel and the cap are
+    /// treated as continuous about their z axis (the cap's 30 knurls are 0.8 mm deep, below what a Kinect
+    /// resolves); the oil bottle's rounded-rectangle body is 2-fold about z.
+    pub fn for_kind(kind: &ObjectKind, params: &CandidateParams) -> Result<Self, RegistrationError> {
+        let symmetry = match kind {
+            ObjectKind::Funnel | ObjectKind::Cap => Symmetry::about_z(),
+            ObjectKind::OilBottle => Symmetry::discrete_about_z(2),
+            _ => Symmetry::None,
+        };
+        Self::new(kind.name(), kind.class(), &kind.mesh(), symmetry, params)
     }
 
     /// The prepared mesh.

@@ -1,0 +1,159 @@
+//! The shipped segmentation model run by the pure-Rust interpreter: equality with the PyTorch outputs saved
+//! by `training/segtrain/export.py` (models/fixtures), and clear errors for bad model files.
+
+use std::path::{Path, PathBuf};
+
+use image::{GrayImage, RgbImage};
+use perception::segmentation::onnx::proto::ModelProto;
+use perception::segmentation::postprocess::{argmax_labels, upsample_labels};
+use perception::segmentation::{CnnSegmenter, SegmentationError, EXPECTED_INPUT_SHAPE};
+use prost::Message;
+
+fn models_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../models")
+}
+
+fn fixtures() -> serde_json::Value {
+    let p = models_dir().join("fixtures/fixtures.json");
+    serde_json::from_str(&std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display())))
+        .unwrap()
+}
+
+fn model_path() -> PathBuf {
+    models_dir().join(fixtures()["model"].as_str().expect("fixtures.json names the model"))
+}
+
+fn read_f32(path: &Path) -> Vec<f32> {
+    let b = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("segmentation_model_test_{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn pure_rust_inference_matches_pytorch_on_the_fixture_images() {
+    let fx = fixtures();
+    let mut seg = CnnSegmenter::load(model_path()).expect("the shipped model loads");
+    let spec = seg.spec().clone();
+    let images = fx["images"].as_array().unwrap();
+    assert!(images.len() >= 3, "want at least three fixture images");
+    for img in images {
+        let name = img["name"].as_str().unwrap();
+        let dir = models_dir().join("fixtures");
+        let rgb: RgbImage = image::open(dir.join(format!("{name}.rgb.png"))).unwrap().to_rgb8();
+        let torch: GrayImage = image::open(dir.join(format!("{name}.torch_labels.png"))).unwrap().to_luma8();
+        let (logits, factor) = seg.logits(&rgb).unwrap();
+        assert_eq!(factor, rgb.width() / spec.width);
+        let labels = argmax_labels(&logits, spec.num_classes(), spec.width, spec.height);
+        let agree = labels.as_raw().iter().zip(torch.as_raw()).filter(|(a, b)| a == b).count() as f64
+            / torch.as_raw().len() as f64;
+        assert!(agree >= 0.999, "{name}: argmax agrees with PyTorch on {agree:.5} of pixels");
+        // Logits at every 8th pixel: nearly all within 1e-3 of PyTorch. Where a pooling window holds two values
+        // equal to within float rounding (flat, saturated image regions), engines that sum in a different
+        // order may record the other switch and the unpooled map differs locally; onnxruntime shows the same
+        // (models/fixtures/fixtures.json: argmax identical, max |diff| up to ~0.3).
+        let sub = read_f32(&dir.join(format!("{name}.torch_logits_sub8.f32")));
+        let (w, h) = (spec.width as usize, spec.height as usize);
+        let (sw, sh) = (w.div_ceil(8), h.div_ceil(8));
+        assert_eq!(sub.len(), spec.num_classes() * sw * sh);
+        let mut close = 0;
+        let mut max_abs = 0f32;
+        let mut sum_abs = 0f64;
+        for c in 0..spec.num_classes() {
+            for y in 0..sh {
+                for x in 0..sw {
+                    let d = (logits[(c * h + y * 8) * w + x * 8] - sub[(c * sh + y) * sw + x]).abs();
+                    max_abs = max_abs.max(d);
+                    sum_abs += d as f64;
+                    close += (d < 1e-3) as usize;
+                }
+            }
+        }
+        let frac = close as f64 / sub.len() as f64;
+        let mean_abs = sum_abs / sub.len() as f64;
+        assert!(frac >= 0.98, "{name}: only {frac:.4} of sampled logits within 1e-3 (max diff {max_abs})");
+        assert!(mean_abs < 2e-3, "{name}: mean |logit diff| {mean_abs:.2e}");
+        eprintln!(
+            "{name}: argmax agreement {agree:.6}, sampled logits within 1e-3: {frac:.4}, mean |diff| {mean_abs:.1e}, max {max_abs:.2e}"
+        );
+        // The full-size labels are the nearest upsampling of the network-size argmax.
+        let full = seg.segment_rgb(&rgb).unwrap();
+        assert_eq!(full.dimensions(), rgb.dimensions());
+        assert_eq!(full, upsample_labels(&labels, factor));
+    }
+}
+
+#[test]
+fn a_missing_model_file_names_the_file_and_the_expected_shape() {
+    let p = models_dir().join("no_such_model.onnx");
+    let err = CnnSegmenter::load(&p).unwrap_err();
+    assert!(matches!(err, SegmentationError::ModelMissing { .. }), "{err:?}");
+    let msg = err.to_string();
+    assert!(msg.contains("no_such_model.onnx") && msg.contains("[1, 3, 240, 320]"), "{msg}");
+}
+
+#[test]
+fn corrupt_model_files_name_the_file_and_the_expected_shape() {
+    let garbage = scratch("garbage.onnx");
+    std::fs::write(&garbage, b"this is not a protobuf \xff\xff\xff\xff\xff").unwrap();
+    let bytes = std::fs::read(model_path()).unwrap();
+    let truncated = scratch("truncated.onnx");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    let empty = scratch("empty.onnx");
+    std::fs::write(&empty, b"").unwrap();
+    for p in [garbage, truncated, empty] {
+        let err = CnnSegmenter::load(&p).unwrap_err();
+        assert!(matches!(err, SegmentationError::ModelCorrupt { .. }), "{}: {err:?}", p.display());
+        let msg = err.to_string();
+        assert!(msg.contains(&p.display().to_string()) && msg.contains("[1, 3, 240, 320]"), "{msg}");
+    }
+}
+
+/// The shipped model with one change applied to its decoded protobuf, written to a scratch file.
+fn edited_model(name: &str, edit: impl FnOnce(&mut ModelProto)) -> PathBuf {
+    let mut m = ModelProto::decode(std::fs::read(model_path()).unwrap().as_slice()).unwrap();
+    edit(&mut m);
+    let p = scratch(name);
+    std::fs::write(&p, m.encode_to_vec()).unwrap();
+    p
+}
+
+#[test]
+fn wrong_shaped_models_name_the_file_and_the_expected_shape() {
+    let graph_input_640 = edited_model("input_640.onnx", |m| {
+        let dims =
+            &mut m.graph.as_mut().unwrap().input[0].r#type.as_mut().unwrap().tensor_type.as_mut().unwrap();
+        let shape = dims.shape.as_mut().unwrap();
+        shape.dim[2].dim_value = Some(480);
+        shape.dim[3].dim_value = Some(640);
+    });
+    let four_classes = edited_model("four_classes.onnx", |m| {
+        for e in &mut m.metadata_props {
+            if e.key.as_deref() == Some("segicp.classes") {
+                e.value = Some("background,engine,funnel,oil_bottle".into());
+            }
+        }
+    });
+    let no_metadata = edited_model("no_metadata.onnx", |m| m.metadata_props.clear());
+    for p in [graph_input_640, four_classes, no_metadata] {
+        let err = CnnSegmenter::load(&p).unwrap_err();
+        assert!(matches!(err, SegmentationError::ModelShape { .. }), "{}: {err:?}", p.display());
+        let msg = err.to_string();
+        assert!(msg.contains(&p.display().to_string()), "{msg}");
+        assert!(msg.contains(&format!("{:?}", EXPECTED_INPUT_SHAPE.to_vec())), "{msg}");
+        assert!(msg.contains("[1, 6, 240, 320]"), "{msg}");
+    }
+}
+
+#[test]
+fn a_frame_that_is_not_a_multiple_of_the_model_size_is_an_error() {
+    let mut seg = CnnSegmenter::load(model_path()).unwrap();
+    for (w, h) in [(300, 240), (640, 240), (0, 0)] {
+        let err = seg.segment_rgb(&RgbImage::new(w, h)).unwrap_err();
+        assert!(matches!(err, SegmentationError::ImageSize { .. }), "{w}x{h}: {err:?}");
+    }
+}

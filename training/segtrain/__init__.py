@@ -1,0 +1,1 @@
+"""Training of the SegICP-DSR segmentation network (SegNet-style encoder-decoder, optional adversarial term)."""
