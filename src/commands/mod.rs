@@ -3,4 +3,5 @@
 pub mod bench;
 pub mod dataset;
 pub mod demo;
+pub mod estimate;
 pub mod render;
