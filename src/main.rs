@@ -28,6 +28,8 @@ enum Command {
     Bench(commands::bench::BenchArgs),
     /// Render a segmentation dataset of randomised oil-change scenes (train / held-out).
     Dataset(commands::dataset::DatasetArgs),
+    /// Segment a frame directory with the CNN (or the oracle): label PNGs, overlays, IoU.
+    Segment(commands::segment::SegmentArgs),
     /// SegICP single-frame pose estimation over a frame directory: pose, error vs truth, time per frame.
     Estimate(commands::estimate::EstimateArgs),
 }
@@ -43,6 +45,7 @@ fn main() -> anyhow::Result<()> {
         Command::Render(args) => commands::render::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
         Command::Dataset(args) => commands::dataset::run(&args),
+        Command::Segment(args) => commands::segment::run(&args),
         Command::Estimate(args) => commands::estimate::run(&args),
     }
 }

@@ -5,6 +5,7 @@ pub mod candidates;
 pub mod cloud;
 pub mod icp;
 pub mod registration;
+pub mod segmentation;
 
 #[cfg(test)]
 mod test_shapes;

@@ -5,3 +5,4 @@ pub mod dataset;
 pub mod demo;
 pub mod estimate;
 pub mod render;
+pub mod segment;

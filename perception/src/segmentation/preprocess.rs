@@ -9,7 +9,7 @@ use super::{ModelSpec, SegmentationError};
 /// The integer factor between a `width x height` frame and the model input, if there is one.
 pub fn reduction_factor(width: u32, height: u32, spec: &ModelSpec) -> Result<u32, SegmentationError> {
     let err = || SegmentationError::ImageSize { width, height, in_w: spec.width, in_h: spec.height };
-    if width == 0 || width % spec.width != 0 || height % spec.height != 0 {
+    if width == 0 || !width.is_multiple_of(spec.width) || !height.is_multiple_of(spec.height) {
         return Err(err());
     }
     let f = width / spec.width;

@@ -23,5 +23,5 @@ mod writer;
 pub use downsample::{box_mean_rgb, majority_labels, DownsampleError};
 pub use layout::{random_scene, SceneFamily};
 pub use robot_items::{robot_render_items, RobotMeshes};
-pub use sample::{render_sample, Sample, SampleSpec};
+pub use sample::{render_sample, Sample, SampleError, SampleSpec};
 pub use writer::{write_dataset, DatasetConfig, DatasetError, DatasetSummary, Split, DATASET_JSON};

@@ -44,7 +44,7 @@ pub fn reshape_owned(ctx: &NodeCtx, x: Tensor, shape: &Tensor) -> Result<Tensor,
     }
     let known: usize = out.iter().product();
     if let Some(i) = infer {
-        if known == 0 || x.len() % known != 0 {
+        if known == 0 || !x.len().is_multiple_of(known) {
             return Err(ctx.err(format!("cannot reshape {xs:?} to {want:?}")));
         }
         out[i] = x.len() / known;

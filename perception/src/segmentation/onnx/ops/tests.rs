@@ -80,8 +80,9 @@ fn naive_conv(
 
 #[test]
 fn conv_matches_direct_convolution() {
-    // (input, weight, strides, pads, dilations)
-    let cases: [([usize; 4], [usize; 4], [usize; 2], [usize; 4], [usize; 2]); 5] = [
+    /// (input, weight, strides, pads, dilations)
+    type Case = ([usize; 4], [usize; 4], [usize; 2], [usize; 4], [usize; 2]);
+    let cases: [Case; 5] = [
         ([1, 3, 9, 11], [4, 3, 3, 3], [1, 1], [1, 1, 1, 1], [1, 1]),
         ([2, 3, 9, 11], [5, 3, 3, 3], [2, 2], [0, 1, 1, 0], [1, 1]),
         ([1, 2, 10, 8], [3, 2, 3, 3], [1, 2], [2, 2, 2, 2], [2, 2]),
