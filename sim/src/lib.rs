@@ -8,3 +8,4 @@ pub mod dataset;
 pub mod kinect;
 pub mod physics;
 pub mod render;
+pub mod scoring;

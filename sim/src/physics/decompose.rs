@@ -91,9 +91,20 @@ pub fn engine_pieces() -> Vec<ConvexPiece> {
 
 /// The cap (cap frame: origin on the seating face, plug below, grip above).
 pub fn cap_pieces() -> Vec<ConvexPiece> {
+    // Polyhedra rather than parry cylinders: the grip's knurl ridges are the vertices of a CAP_KNURLS-gon at
+    // the grip radius (what the pads touch), and polyhedral contacts stay robust when a pad presses hard.
+    let id = Isometry3::identity();
     vec![
-        cylinder_z(-cap::CAP_PLUG_LENGTH_M, 0.0, cap::CAP_PLUG_RADIUS_M),
-        cylinder_z(0.0, cap::CAP_GRIP_HEIGHT_M, cap::CAP_GRIP_RADIUS_M),
+        revolved_hull(
+            &id,
+            &[(cap::CAP_PLUG_RADIUS_M, -cap::CAP_PLUG_LENGTH_M), (cap::CAP_PLUG_RADIUS_M, 0.0)],
+            48,
+        ),
+        revolved_hull(
+            &id,
+            &[(cap::CAP_GRIP_RADIUS_M, 0.0), (cap::CAP_GRIP_RADIUS_M, cap::CAP_GRIP_HEIGHT_M)],
+            cap::CAP_KNURLS,
+        ),
     ]
 }
 

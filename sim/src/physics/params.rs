@@ -10,8 +10,10 @@ pub struct PhysicsParams {
     pub dt: f64,
     /// Gravity along world z (m/s²).
     pub gravity_z: f64,
-    /// Solver iterations per step.
+    /// Solver substeps per step.
     pub solver_iterations: usize,
+    /// Projected Gauss-Seidel sweeps per substep.
+    pub pgs_iterations: usize,
     /// Penetration the solver leaves uncorrected (m); small so millimetre clearances stay real.
     pub allowed_penetration_m: f64,
     /// Distance at which contacts are predicted before touching (m).
@@ -48,15 +50,16 @@ impl Default for PhysicsParams {
             dt: 1e-3,
             gravity_z: -9.81,
             solver_iterations: 4,
+            pgs_iterations: 4,
             allowed_penetration_m: 1e-4,
             contact_prediction_m: 1e-3,
-            contact_hz: 400.0,
+            contact_hz: 1000.0,
             contact_damping_ratio: 1.0,
-            arm_servo_hz: 25.0,
+            arm_servo_hz: 80.0,
             arm_damping_ratio: 1.0,
             arm_armature: 0.05,
             gravity_compensation: true,
-            grip_force_n: 60.0,
+            grip_force_n: 25.0,
             finger_speed_mps: 0.05,
             pad_friction: 0.9,
             robot_friction: 0.5,

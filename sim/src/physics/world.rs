@@ -186,6 +186,9 @@ impl PhysicsWorld {
             let ip = &mut rapier.integration_parameters;
             ip.dt = params.dt;
             ip.num_solver_iterations = params.solver_iterations;
+            // Several PGS sweeps per substep: a 30 g cap squeezed between a 9-DoF multibody's pads needs them to
+            // converge (with one, the cap rolls out of the grasp).
+            ip.num_internal_pgs_iterations = params.pgs_iterations;
             // Tolerances in metres: with length_unit = 1 the normalised values are absolute.
             ip.length_unit = 1.0;
             ip.normalized_allowed_linear_error = params.allowed_penetration_m;
@@ -528,7 +531,16 @@ impl PhysicsWorld {
                     .ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: n.clone() })?,
             );
         }
-        // Joints the plan does not name keep their current targets.
+        // The gripper keeps its last command, and joints the new plan does not name keep their last targets.
+        if let Some(old) = &self.ctrl.plan {
+            if let Some(g) = old.gripper_at(self.time_s) {
+                self.ctrl.gripper_default = g;
+            }
+            old.arm.sample(self.time_s, &mut self.q_buf, &mut self.qd_buf);
+            for (i, &a) in self.ctrl.plan_to_arm.iter().enumerate() {
+                self.ctrl.hold_q[a] = self.q_buf[i];
+            }
+        }
         let mut shifted = plan;
         for k in &mut shifted.arm.knots {
             k.time_s += self.time_s;
@@ -733,6 +745,21 @@ impl PhysicsWorld {
         rb.set_position(iso_to_rapier(t_world_object), true);
         rb.set_linvel(rapier3d_f64::math::Vector::ZERO, true);
         rb.set_angvel(rapier3d_f64::math::Vector::ZERO, true);
+        Ok(())
+    }
+
+    /// Sets a constant external force (N, world) on an object, applied at `p_world` (m), until changed; a zero
+    /// force clears it. For push tests (does the engine slide when pushed hard?).
+    pub fn set_object_force(
+        &mut self,
+        name: &str,
+        force_world: &Vector3<f64>,
+        p_world: &nalgebra::Point3<f64>,
+    ) -> Result<(), PhysicsError> {
+        let h = self.object(name)?.body;
+        let rb = &mut self.rapier.bodies[h];
+        rb.reset_forces(true);
+        rb.add_force_at_point(vec_to_rapier(force_world), super::convert::point_to_rapier(p_world), true);
         Ok(())
     }
 

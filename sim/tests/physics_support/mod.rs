@@ -36,6 +36,11 @@ pub fn t_world_port() -> Isometry3<f64> {
 /// The world: robot at the origin, table, engine, and (if `with_cap`) the cap seated in the port; extra
 /// objects appended.
 pub fn task_world(with_cap: bool, extra: Vec<sim::physics::ObjectSpec>) -> PhysicsWorld {
+    task_world_at(with_cap, extra, &Q_READY)
+}
+
+/// [`task_world`] with the arm starting at `q0`.
+pub fn task_world_at(with_cap: bool, extra: Vec<sim::physics::ObjectSpec>, q0: &[f64; 7]) -> PhysicsWorld {
     let system = robots::models::system();
     let mut objects = vec![
         object_of_kind("table", &ObjectKind::Table, t_world_table()),
@@ -49,7 +54,7 @@ pub fn task_world(with_cap: bool, extra: Vec<sim::physics::ObjectSpec>) -> Physi
         ));
     }
     objects.extend(extra);
-    let spec = system_world(&system, Isometry3::identity(), HEAD, &Q_READY, objects).unwrap();
+    let spec = system_world(&system, Isometry3::identity(), HEAD, q0, objects).unwrap();
     PhysicsWorld::new(&spec, PhysicsParams::default()).unwrap()
 }
 

@@ -1,0 +1,86 @@
+//! World-level properties: resting objects do not drift, runs are bitwise reproducible, snapshots restore
+//! exactly, and the engine is heavy but movable.
+
+mod physics_support;
+
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use physics_support::*;
+use scenes::objects::ObjectKind;
+use sim::physics::setup::object_of_kind;
+use sim::physics::GripperAction;
+
+#[test]
+fn dropped_object_settles_without_drift() {
+    // A box dropped from 5 cm, tilted, onto the table; after it settles it must not creep.
+    let kind = ObjectKind::Box { size: [0.06, 0.04, 0.05] };
+    let t = Isometry3::from_parts(
+        nalgebra::Translation3::new(0.95, 0.35, 0.72 + 0.08),
+        UnitQuaternion::from_euler_angles(0.3, 0.2, 0.5),
+    );
+    let mut w = task_world(false, vec![object_of_kind("box", &kind, t)]);
+    w.run_for(1.5);
+    let settled = w.object_pose("box").unwrap();
+    assert!(settled.translation.z < 0.72 + 0.04, "box did not land: {:?}", settled.translation);
+    w.run_for(10.0);
+    let end = w.object_pose("box").unwrap();
+    let drift = (end.translation.vector - settled.translation.vector).norm();
+    let turn = end.rotation.angle_to(&settled.rotation);
+    eprintln!("drift over 10 s: {:.4} mm, {:.5} deg", drift * 1e3, turn.to_degrees());
+    assert!(drift < 1e-4, "drift {:.4} mm", drift * 1e3);
+    assert!(turn < 1e-3);
+}
+
+fn scripted_run(seconds: f64) -> Vec<u64> {
+    let system = robots::models::system();
+    let mut w = task_world(true, vec![]);
+    let p = (t_world_port() * scenes::objects::cap::t_cap_grasp()).translation.vector;
+    let mut plan = CartesianPlan::new(Q_READY);
+    plan.move_to(top_down(p + Vector3::new(0.0, 0.0, 0.12)), 0.3).gripper(GripperAction::Close);
+    let _ = &system;
+    w.set_plan(plan.build()).unwrap();
+    w.run_for(seconds);
+    w.state_bits()
+}
+
+#[test]
+fn same_inputs_give_bitwise_identical_states() {
+    let a = scripted_run(1.5);
+    let b = scripted_run(1.5);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn snapshot_restore_replays_bit_for_bit() {
+    let mut w = task_world(true, vec![]);
+    let p = (t_world_port() * scenes::objects::cap::t_cap_grasp()).translation.vector;
+    let mut plan = CartesianPlan::new(Q_READY);
+    plan.move_to(top_down(p + Vector3::new(0.0, 0.0, 0.12)), 0.3).gripper(GripperAction::Close);
+    w.set_plan(plan.build()).unwrap();
+    w.run_for(0.5);
+    let snap = w.snapshot();
+    w.run_for(0.7);
+    let first = w.state_bits();
+    let t_first = w.time_s();
+    w.restore(&snap);
+    w.run_for(0.7);
+    assert_eq!(w.time_s(), t_first);
+    assert_eq!(w.state_bits(), first, "restored run diverged");
+}
+
+#[test]
+fn engine_is_heavy_but_moves_when_pushed_hard() {
+    let push = |f: f64| {
+        let mut w = task_world(false, vec![]);
+        w.run_for(0.1);
+        let e0 = w.object_pose("engine").unwrap();
+        let p = Point3::from(t_world_engine().translation.vector + Vector3::new(0.0, 0.0, 0.08));
+        w.set_object_force("engine", &Vector3::new(0.0, f, 0.0), &p).unwrap();
+        w.run_for(0.5);
+        let e = w.object_pose("engine").unwrap();
+        (e.translation.vector - e0.translation.vector).norm()
+    };
+    let (gentle, hard) = (push(40.0), push(400.0));
+    eprintln!("engine: 40 N -> {:.3} mm, 400 N -> {:.1} mm", gentle * 1e3, hard * 1e3);
+    assert!(gentle < 1e-4, "a 40 N push moved the engine {gentle} m");
+    assert!(hard > 0.01, "a 400 N push moved the engine only {hard} m");
+}
