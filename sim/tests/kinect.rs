@@ -203,7 +203,7 @@ fn oblique_surfaces_lose_depth_beyond_the_incidence_limit() {
         for u in 5..635u32 {
             let i = views.ir.index(u, v);
             let z = views.ir.depth_m[i] as f64;
-            if z < 0.6 || z > 3.8 {
+            if !(0.6..=3.8).contains(&z) {
                 continue;
             }
             let xn = rig.ir.pixel_to_normalized(Point2::new(u as f64, v as f64));

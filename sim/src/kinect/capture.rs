@@ -2,7 +2,7 @@
 
 use image::{GrayImage, ImageBuffer, Luma, Rgb, RgbImage};
 use nalgebra::{Isometry3, Point3, Vector3};
-use rand::{Rng, SeedableRng};
+use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
@@ -10,6 +10,7 @@ use robots::sensor::{DepthImage, Frame, FrameTruth, JointState, ObjectTruth};
 use robots::{CameraModel, Intrinsics, Kinect1Rig};
 
 use super::noise::{noisy_depth, NoiseParams};
+use crate::render::fastmath::{floor_i64, round_i64};
 use crate::render::{render_view, LayoutCache, RenderOptions, RenderScene, ViewBuffers};
 
 /// A simulated Kinect1. `rig` is the *true* device (e.g. `Kinect1Rig::nominal().perturbed(seed)`): images
@@ -60,6 +61,18 @@ fn srgb(x: f32) -> f32 {
     } else {
         1.055 * x.powf(1.0 / 2.4) - 0.055
     }
+}
+
+/// Entries of the sRGB table: linear steps of 1/16383, under 0.2 of an 8-bit level even where the curve is
+/// steepest (slope 12.92 near black).
+const SRGB_LUT_SIZE: usize = 16384;
+
+/// sRGB × 255 of linear values `i / (SRGB_LUT_SIZE - 1)` (a `powf` per channel would dominate the RGB pass).
+fn srgb_lut() -> &'static [f32] {
+    static LUT: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    LUT.get_or_init(|| {
+        (0..SRGB_LUT_SIZE).map(|i| 255.0 * srgb(i as f32 / (SRGB_LUT_SIZE - 1) as f32)).collect()
+    })
 }
 
 impl Kinect1Sim {
@@ -154,7 +167,7 @@ impl Kinect1Sim {
         let (zmin, zmax) = (self.rig.min_range_m, self.rig.max_range_m);
         let to_mm = |z: f64| -> u16 {
             if z >= zmin && z <= zmax {
-                (z * 1000.0).round() as u16
+                (z * 1000.0 + 0.5) as u16
             } else {
                 0
             }
@@ -176,18 +189,18 @@ impl Kinect1Sim {
                 out.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
                     let mut rng = stream(self.seed, index, v as u64);
                     for (u, o) in row.iter_mut().enumerate() {
-                        // Fixed draws per pixel keep the stream aligned whatever the branch taken.
-                        let du: f64 = rng.sample::<f64, _>(StandardNormal) * p.pixel_shift_sigma_px;
-                        let dv: f64 = rng.sample::<f64, _>(StandardNormal) * p.pixel_shift_sigma_px;
-                        let g: f64 = rng.sample(StandardNormal);
-                        let fringe_draw: f64 = rng.random();
                         let i = v * w + u;
+                        // Pixels dropped by deterministic tests draw nothing: the stream stays reproducible
+                        // (the tests depend only on the ideal render) and empty pixels cost nothing.
                         if ir.depth_m[i] <= 0.0 || !lit[i] || edges[i] == EDGE {
                             continue;
                         }
-                        if edges[i] == FRINGE && fringe_draw < p.edge_fringe_prob {
+                        if edges[i] == FRINGE && rng.random::<f64>() < p.edge_fringe_prob {
                             continue;
                         }
+                        let du: f64 = rng.sample::<f64, _>(StandardNormal) * p.pixel_shift_sigma_px;
+                        let dv: f64 = rng.sample::<f64, _>(StandardNormal) * p.pixel_shift_sigma_px;
+                        let g: f64 = rng.sample(StandardNormal);
                         let n = ir.normal_camera[i];
                         let ray = Vector3::new(xn[i][0], xn[i][1], 1.0).normalize();
                         let cos = (n[0] as f64 * ray.x + n[1] as f64 * ray.y + n[2] as f64 * ray.z).abs();
@@ -233,7 +246,7 @@ impl Kinect1Sim {
                     return false;
                 }
                 let tol = p.shadow_tol_m + p.shadow_tol_frac * q.z;
-                let (u0, v0) = (up.floor() as i64, vp.floor() as i64);
+                let (u0, v0) = (floor_i64(up), floor_i64(vp));
                 for (a, b) in [(u0, v0), (u0 + 1, v0), (u0, v0 + 1), (u0 + 1, v0 + 1)] {
                     if a < 0 || b < 0 || a >= pw || b >= ph {
                         continue;
@@ -259,21 +272,33 @@ impl Kinect1Sim {
             (g * p.exposure_sigma).exp() as f32
         };
         let mut out = vec![0u8; w * h * 3];
+        let lut = srgb_lut();
+        let sigma = p.rgb_sigma_levels as f32;
+        let scale = (SRGB_LUT_SIZE - 1) as f32;
         out.par_chunks_mut(w * 3).enumerate().for_each(|(v, row)| {
             let mut rng = stream(self.seed, index, RGB_STREAMS + v as u64);
             for u in 0..w {
                 let c = view.rgb[v * w + u];
                 for ch in 0..3 {
-                    let mut x = srgb((c[ch] * gain).clamp(0.0, 1.0)) * 255.0;
+                    let mut x = lut[((c[ch] * gain).clamp(0.0, 1.0) * scale + 0.5) as usize];
                     if !p.no_noise {
-                        x += (rng.sample::<f64, _>(StandardNormal) * p.rgb_sigma_levels) as f32;
+                        x += approx_normal(rng.next_u64()) * sigma;
                     }
-                    row[u * 3 + ch] = x.round().clamp(0.0, 255.0) as u8;
+                    row[u * 3 + ch] = (x + 0.5).clamp(0.0, 255.0) as u8; // round half up
                 }
             }
         });
         ImageBuffer::<Rgb<u8>, Vec<u8>>::from_raw(w as u32, h as u32, out).expect("sized by the camera")
     }
+}
+
+/// A standard normal deviate, approximately (Irwin-Hall: the sum of the four 16-bit uniforms in `r`,
+/// centred and scaled to unit variance; tails end at ±3.46σ). Enough for colour noise, and one random word
+/// per deviate instead of a ziggurat draw in the per-channel loop.
+#[inline]
+fn approx_normal(r: u64) -> f32 {
+    let sum = (r & 0xffff) + ((r >> 16) & 0xffff) + ((r >> 32) & 0xffff) + (r >> 48);
+    (sum as f32 / 65536.0 - 2.0) * 3f32.sqrt()
 }
 
 /// Edge classes of [`edge_mask`].
@@ -348,12 +373,12 @@ fn shifted_depth(
     v: f64,
     p: &NoiseParams,
 ) -> Option<f64> {
-    let (ur, vr) = (u.round(), v.round());
-    if ur < 0.0 || vr < 0.0 || ur >= w as f64 || vr >= h as f64 {
+    let (ur, vr) = (round_i64(u), round_i64(v));
+    if ur < 0 || vr < 0 || ur >= w as i64 || vr >= h as i64 {
         return None;
     }
     let nearest = z_at(ur as usize, vr as usize);
-    let (u0, v0) = (u.floor(), v.floor());
+    let (u0, v0) = (floor_i64(u) as f64, floor_i64(v) as f64);
     if u0 >= 0.0 && v0 >= 0.0 && u0 + 1.0 < w as f64 && v0 + 1.0 < h as f64 {
         let (a, b) = (u0 as usize, v0 as usize);
         let q = [z_at(a, b), z_at(a + 1, b), z_at(a, b + 1), z_at(a + 1, b + 1)];
@@ -367,4 +392,28 @@ fn shifted_depth(
         }
     }
     (nearest > 0.0).then_some(nearest)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn approx_normal_has_unit_variance() {
+        let mut rng = stream(1, 2, 3);
+        let x: Vec<f64> = (0..200_000).map(|_| approx_normal(rng.next_u64()) as f64).collect();
+        let mean = x.iter().sum::<f64>() / x.len() as f64;
+        let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / x.len() as f64;
+        assert!(mean.abs() < 0.01 && (var - 1.0).abs() < 0.02, "{mean} {var}");
+    }
+
+    #[test]
+    fn srgb_table_matches_the_curve() {
+        let lut = srgb_lut();
+        for i in [0usize, 1, 50, 1000, 8000, SRGB_LUT_SIZE - 1] {
+            let x = i as f32 / (SRGB_LUT_SIZE - 1) as f32;
+            assert!((lut[i] - 255.0 * srgb(x)).abs() < 1e-3);
+        }
+        assert!((lut[SRGB_LUT_SIZE - 1] - 255.0).abs() < 1e-3);
+    }
 }

@@ -142,7 +142,7 @@ pub fn noisy_depth(
     let fb = focal_px * baseline_m;
     let d = fb / z_m + gauss * params.disparity_sigma_px(z_m, theta_rad, focal_px, baseline_m);
     let q = params.disparity_step_px;
-    let dq = (d / q).round() * q;
+    let dq = crate::render::fastmath::round_i64(d / q) as f64 * q;
     (dq > 0.0).then(|| fb / dq)
 }
 

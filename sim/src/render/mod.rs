@@ -2,6 +2,7 @@
 //! [`robots::CameraModel`], lens distortion applied exactly. Tiles are rasterised in parallel with rayon.
 
 pub mod bench_scenes;
+pub(crate) mod fastmath;
 mod instance;
 mod layout;
 mod raster;

@@ -11,6 +11,7 @@
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
+use super::fastmath::round_i64;
 use super::layout::{SampleLayout, TILE};
 
 /// Setup index of "no triangle".
@@ -220,10 +221,12 @@ fn emit(meta: (u32, [f64; 3], [f32; 3]), v: [[f64; 2]; 3], layout: &SampleLayout
     // Cells whose samples can lie inside the bounding box (sample u in [c - 0.5, c + 0.5)).
     let gx0 = layout.cell_x0 as f64;
     let gy0 = layout.cell_y0 as f64;
-    let cx0 = ((minu + 0.5).floor() - gx0).max(0.0);
-    let cx1 = ((maxu + 0.5).floor() - gx0).min(layout.cells_w as f64 - 1.0);
-    let cy0 = ((minv + 0.5).floor() - gy0).max(0.0);
-    let cy1 = ((maxv + 0.5).floor() - gy0).min(layout.cells_h as f64 - 1.0);
+    // Far-off vertices are clamped first so that the integer conversion cannot overflow.
+    let cell = |x: f64| round_i64(x.clamp(-1e9, 1e9)) as f64;
+    let cx0 = (cell(minu) - gx0).max(0.0);
+    let cx1 = (cell(maxu) - gx0).min(layout.cells_w as f64 - 1.0);
+    let cy0 = (cell(minv) - gy0).max(0.0);
+    let cy1 = (cell(maxv) - gy0).min(layout.cells_h as f64 - 1.0);
     if !(cx0 <= cx1 && cy0 <= cy1) {
         return;
     }
