@@ -76,6 +76,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--lr", type=float, default=3e-3)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--init", help="start from this segmentor checkpoint (continued training)")
+    ap.add_argument("--init-disc", help="start the discriminator from this checkpoint")
     args = ap.parse_args(argv)
 
     torch.manual_seed(args.seed)
@@ -99,8 +101,14 @@ def main(argv: list[str] | None = None) -> None:
     say(f"train {n} heldout {len(x_held)} size {w}x{h} crop {cw}x{ch} weights {weights.numpy().round(2).tolist()}")
 
     model = SegNetLite()
+    if args.init:
+        model.load_state_dict(torch.load(args.init, map_location="cpu"))
+        say(f"segmentor initialised from {args.init}")
     opt = torch.optim.Adam(model.parameters(), lr=args.lr)
     disc = Discriminator() if args.adversarial else None
+    if disc is not None and args.init_disc:
+        disc.load_state_dict(torch.load(args.init_disc, map_location="cpu"))
+        say(f"discriminator initialised from {args.init_disc}")
     opt_d = torch.optim.Adam(disc.parameters(), lr=2e-4, betas=(0.5, 0.999)) if disc else None
     params = sum(p.numel() for p in model.parameters())
     say(f"segmentor parameters {params}" + (f", discriminator {sum(p.numel() for p in disc.parameters())}" if disc else ""))
@@ -164,6 +172,8 @@ def main(argv: list[str] | None = None) -> None:
     train_s = time.time() - t0
     say(f"trained {step} steps in {train_s:.0f} s")
     torch.save(model.state_dict(), out / "model.pt")
+    if disc is not None:
+        torch.save(disc.state_dict(), out / "disc.pt")
     metrics = evaluate(model, x_held, y_held)
     metrics.update(
         {
@@ -178,6 +188,8 @@ def main(argv: list[str] | None = None) -> None:
             "parameters": params,
             "train_images": int(n),
             "dataset_seed": meta.get("seed"),
+            "init": args.init,
+            "lr": args.lr,
         }
     )
     with open(out / "metrics.json", "w") as f:
