@@ -3,6 +3,7 @@
 pub mod calibration;
 pub mod candidates;
 pub mod cloud;
+pub mod fusion;
 pub mod icp;
 pub mod registration;
 pub mod segmentation;

@@ -1,0 +1,310 @@
+//! The surfel map: fusion of a tracked frame by confidence-weighted averaging, new surfels where nothing
+//! matches, and removal of surfels that stay unstable.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use nalgebra::Isometry3;
+use rayon::prelude::*;
+
+use super::camera::FusionCamera;
+use super::math::{dot, is_valid_normal, sub, Rigid32};
+use super::params::FusionParams;
+use super::predict::NO_SURFEL;
+use super::surfel::{Surfel, MAX_LABELS, NO_LABEL};
+
+/// Smallest |n_z| of a measurement that is fused (about 78 degrees from the viewing axis): grazing pixels
+/// have large, unreliable footprints.
+const MIN_ABS_NZ: f32 = 0.2;
+
+/// A frame's measurements in the depth camera, level 0, row-major.
+#[derive(Clone, Copy, Debug)]
+pub struct Measurements<'a> {
+    /// Raw (unfiltered) depth, metres, 0 invalid: positions are averaged from raw depth, as the filtered one
+    /// smears edges.
+    pub depth_m: &'a [f32],
+    /// Normals from the filtered depth, camera frame (zero: invalid).
+    pub normal: &'a [[f32; 3]],
+    /// Label per pixel ([`NO_LABEL`]: unknown).
+    pub labels: &'a [u8],
+    /// Colour per pixel (used when `has_color`).
+    pub colors: &'a [[u8; 3]],
+    /// Whether `colors` holds colour.
+    pub has_color: bool,
+}
+
+/// Counts of one fusion step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FuseStats {
+    /// Measurements that matched an existing surfel (including ones that lost it to a closer pixel).
+    pub matched: usize,
+    /// Surfels updated (at most one measurement each per frame).
+    pub updated: usize,
+    /// Surfels created.
+    pub created: usize,
+    /// Surfels removed as unstable.
+    pub removed: usize,
+}
+
+/// The map: every surfel, plus per-surfel scratch reused between frames.
+#[derive(Debug, Default)]
+pub struct SurfelMap {
+    surfels: Vec<Surfel>,
+    claims: Vec<AtomicU64>,
+}
+
+/// What one pixel becomes.
+const STATUS_SKIP: u8 = 0;
+const STATUS_MATCHED: u8 = 1;
+const STATUS_NEW: u8 = 2;
+
+struct Measurement {
+    p: [f32; 3],
+    n: [f32; 3],
+    radius: f32,
+    weight: f32,
+}
+
+impl SurfelMap {
+    /// An empty map.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// All surfels.
+    pub fn surfels(&self) -> &[Surfel] {
+        &self.surfels
+    }
+
+    /// Number of surfels.
+    pub fn len(&self) -> usize {
+        self.surfels.len()
+    }
+
+    /// True when the map is empty.
+    pub fn is_empty(&self) -> bool {
+        self.surfels.is_empty()
+    }
+
+    /// Number of surfels with confidence at least `threshold`.
+    pub fn count_stable(&self, threshold: f32) -> usize {
+        self.surfels.iter().filter(|s| s.confidence >= threshold).count()
+    }
+
+    /// Adds surfels as they are (for tests and benchmarks that need a map of a given size).
+    pub fn extend_from_slice(&mut self, surfels: &[Surfel]) {
+        self.surfels.extend_from_slice(surfels);
+    }
+
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn measurement(
+        camera: &FusionCamera,
+        m: &Measurements,
+        i: usize,
+        t_world_cur: &Rigid32,
+        centre: [f32; 2],
+        inv_half_diag2: f32,
+        weight_sigma: f32,
+    ) -> Option<Measurement> {
+        let z = m.depth_m[i];
+        let n = m.normal[i];
+        if z <= 0.0 || !is_valid_normal(n) || n[2].abs() < MIN_ABS_NZ {
+            return None;
+        }
+        let w = camera.width();
+        let (u, v) = ((i % w) as f32, (i / w) as f32);
+        let r = camera.ray(i);
+        let p = t_world_cur.apply([r[0] * z, r[1] * z, z]);
+        let n_world = t_world_cur.rotate(n);
+        let f = 0.5 * (camera.levels[0].fx + camera.levels[0].fy);
+        let radius = std::f32::consts::SQRT_2 * z / f / n[2].abs();
+        let gamma2 = ((u - centre[0]).powi(2) + (v - centre[1]).powi(2)) * inv_half_diag2;
+        let weight = (-gamma2 / (2.0 * weight_sigma * weight_sigma)).exp();
+        Some(Measurement { p, n: n_world, radius, weight })
+    }
+
+    /// Fuses one frame taken at `t_world_cur` (`T_world_ir`). `index` is the predicted view's surfel index
+    /// map, rendered at `t_world_pred` (empty: no prediction, every measurement makes a surfel). `status` is a
+    /// per-pixel scratch buffer.
+    #[allow(clippy::too_many_arguments)]
+    pub fn fuse(
+        &mut self,
+        camera: &FusionCamera,
+        m: &Measurements,
+        index: &[u32],
+        t_world_pred: &Isometry3<f64>,
+        t_world_cur: &Isometry3<f64>,
+        frame: u32,
+        params: &FusionParams,
+        status: &mut [u8],
+    ) -> FuseStats {
+        let (w, h) = (camera.width(), camera.height());
+        let cur = Rigid32::from_isometry(t_world_cur);
+        let rel = Rigid32::from_isometry(&(t_world_pred.inverse() * t_world_cur));
+        let centre = [camera.model.intrinsics.cx as f32, camera.model.intrinsics.cy as f32];
+        let inv_half_diag2 = 1.0 / (centre[0] * centre[0] + centre[1] * centre[1]).max(1.0);
+        let sigma = params.weight_sigma;
+        let cos_max = params.fuse_max_angle_rad.cos();
+        let have_pred = !index.is_empty();
+        if self.claims.len() < self.surfels.len() {
+            self.claims.resize_with(self.surfels.len(), || AtomicU64::new(u64::MAX));
+        }
+        let claims = &self.claims[..self.surfels.len()];
+        claims.par_iter().for_each(|c| c.store(u64::MAX, Ordering::Relaxed));
+        let surfels = &self.surfels;
+        let matched: usize = status
+            .par_chunks_mut(w)
+            .enumerate()
+            .map(|(v, row)| {
+                let mut matched = 0;
+                for (u, st) in row.iter_mut().enumerate() {
+                    let i = v * w + u;
+                    let Some(meas) = Self::measurement(camera, m, i, &cur, centre, inv_half_diag2, sigma)
+                    else {
+                        *st = STATUS_SKIP;
+                        continue;
+                    };
+                    if !have_pred {
+                        *st = STATUS_NEW;
+                        continue;
+                    }
+                    let z = m.depth_m[i];
+                    let tol = params.fuse_min_distance_m.max(3.0 * params.depth_noise_k * z * z);
+                    let r = camera.ray(i);
+                    let p_pred = rel.apply([r[0] * z, r[1] * z, z]);
+                    let mut best: Option<(u32, u32)> = None;
+                    if let Some(px) = camera.project(p_pred) {
+                        let (cu, cv) = (px[0].round() as i64, px[1].round() as i64);
+                        let check = |pu: i64, pv: i64| -> Option<(u32, u32)> {
+                            if pu < 0 || pv < 0 || pu >= w as i64 || pv >= h as i64 {
+                                return None;
+                            }
+                            let s_idx = index[pv as usize * w + pu as usize];
+                            if s_idx == NO_SURFEL {
+                                return None;
+                            }
+                            let s = &surfels[s_idx as usize];
+                            let d = sub(meas.p, s.position);
+                            let dn = dot(d, s.normal);
+                            if dn.abs() > tol || dot(meas.n, s.normal) < cos_max {
+                                return None;
+                            }
+                            let lat = (dot(d, d) - dn * dn).max(0.0).sqrt();
+                            if lat > 1.5 * s.radius.max(meas.radius) {
+                                return None;
+                            }
+                            Some(((lat * 1e5).min(4.0e9) as u32, s_idx))
+                        };
+                        best = check(cu, cv);
+                        if best.is_none() {
+                            for (du, dv) in
+                                [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)]
+                            {
+                                if let Some(c) = check(cu + du, cv + dv) {
+                                    if best.is_none_or(|(k, _)| c.0 < k) {
+                                        best = Some(c);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    match best {
+                        Some((key, s_idx)) => {
+                            *st = STATUS_MATCHED;
+                            matched += 1;
+                            claims[s_idx as usize]
+                                .fetch_min(((key as u64) << 32) | i as u64, Ordering::Relaxed);
+                        }
+                        None => *st = STATUS_NEW,
+                    }
+                }
+                matched
+            })
+            .sum();
+
+        let radius_growth = 1.1f32;
+        let cap = params.label_histogram_cap;
+        let updated: usize = self
+            .surfels
+            .par_iter_mut()
+            .zip(claims.par_iter())
+            .map(|(s, c)| {
+                let key = c.load(Ordering::Relaxed);
+                if key == u64::MAX {
+                    return 0;
+                }
+                let i = (key & 0xffff_ffff) as usize;
+                let Some(meas) = Self::measurement(camera, m, i, &cur, centre, inv_half_diag2, sigma) else {
+                    return 0;
+                };
+                let c0 = s.confidence;
+                let c1 = c0 + meas.weight;
+                if meas.radius <= radius_growth * s.radius {
+                    let (a, b) = (c0 / c1, meas.weight / c1);
+                    for k in 0..3 {
+                        s.position[k] = a * s.position[k] + b * meas.p[k];
+                    }
+                    let n = [
+                        a * s.normal[0] + b * meas.n[0],
+                        a * s.normal[1] + b * meas.n[1],
+                        a * s.normal[2] + b * meas.n[2],
+                    ];
+                    let len = dot(n, n).sqrt();
+                    if len > 1e-6 {
+                        s.normal = [n[0] / len, n[1] / len, n[2] / len];
+                    }
+                    s.radius = a * s.radius + b * meas.radius;
+                    if m.has_color {
+                        let col = m.colors[i];
+                        for (sc, &c) in s.color.iter_mut().zip(&col) {
+                            *sc = (a * *sc as f32 + b * c as f32).round() as u8;
+                        }
+                    }
+                }
+                s.confidence = c1;
+                s.last_frame = frame;
+                let label = m.labels[i];
+                if label != NO_LABEL {
+                    s.vote_label(label, meas.weight, cap);
+                }
+                1
+            })
+            .sum();
+
+        let before = self.surfels.len();
+        for (i, &st) in status.iter().enumerate() {
+            if st != STATUS_NEW {
+                continue;
+            }
+            let Some(meas) = Self::measurement(camera, m, i, &cur, centre, inv_half_diag2, sigma) else {
+                continue;
+            };
+            let mut s = Surfel {
+                position: meas.p,
+                radius: meas.radius,
+                normal: meas.n,
+                confidence: meas.weight,
+                color: if m.has_color { m.colors[i] } else { [0; 3] },
+                label: NO_LABEL,
+                init_frame: frame,
+                last_frame: frame,
+                label_weights: [0.0; MAX_LABELS],
+            };
+            if m.labels[i] != NO_LABEL {
+                s.vote_label(m.labels[i], meas.weight, cap);
+            }
+            self.surfels.push(s);
+        }
+        FuseStats { matched, updated, created: self.surfels.len() - before, removed: 0 }
+    }
+
+    /// Removes surfels still below `confidence_threshold` more than `window` frames after their creation;
+    /// returns how many went.
+    pub fn remove_unstable(&mut self, frame: u32, confidence_threshold: f32, window: u64) -> usize {
+        let before = self.surfels.len();
+        self.surfels.retain(|s| {
+            s.confidence >= confidence_threshold || (frame.saturating_sub(s.init_frame) as u64) <= window
+        });
+        before - self.surfels.len()
+    }
+}

@@ -1,0 +1,74 @@
+//! Small f32 vector helpers and pose conversions for the hot loops.
+
+use nalgebra::Isometry3;
+
+/// A rigid transform in f32: `p' = r * p + t` (row-major rotation).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rigid32 {
+    /// Rotation, row-major.
+    pub r: [[f32; 3]; 3],
+    /// Translation, metres.
+    pub t: [f32; 3],
+}
+
+impl Rigid32 {
+    /// From an f64 isometry.
+    pub fn from_isometry(iso: &Isometry3<f64>) -> Self {
+        let m = iso.rotation.to_rotation_matrix();
+        let m = m.matrix();
+        let mut r = [[0.0f32; 3]; 3];
+        for (i, row) in r.iter_mut().enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                *x = m[(i, j)] as f32;
+            }
+        }
+        let t = iso.translation.vector;
+        Self { r, t: [t.x as f32, t.y as f32, t.z as f32] }
+    }
+
+    /// `r * p + t`.
+    #[inline]
+    pub fn apply(&self, p: [f32; 3]) -> [f32; 3] {
+        let r = &self.r;
+        [
+            r[0][0] * p[0] + r[0][1] * p[1] + r[0][2] * p[2] + self.t[0],
+            r[1][0] * p[0] + r[1][1] * p[1] + r[1][2] * p[2] + self.t[1],
+            r[2][0] * p[0] + r[2][1] * p[1] + r[2][2] * p[2] + self.t[2],
+        ]
+    }
+
+    /// `r * v` (directions).
+    #[inline]
+    pub fn rotate(&self, v: [f32; 3]) -> [f32; 3] {
+        let r = &self.r;
+        [
+            r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
+            r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
+            r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2],
+        ]
+    }
+}
+
+/// Dot product.
+#[inline]
+pub fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Cross product.
+#[inline]
+pub fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// `a - b`.
+#[inline]
+pub fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// True for a non-zero (valid) normal.
+#[inline]
+pub fn is_valid_normal(n: [f32; 3]) -> bool {
+    n[0] != 0.0 || n[1] != 0.0 || n[2] != 0.0
+}

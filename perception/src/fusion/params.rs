@@ -1,0 +1,189 @@
+//! Parameters of the fusion pipeline; the defaults are ElasticFusion's (Whelan et al. 2015/2016) where it has
+//! one.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::FusionError;
+
+/// Number of pyramid levels used by tracking (level 0 = full resolution).
+pub const PYRAMID_LEVELS: usize = 3;
+
+/// Which terms the tracker minimises besides point-to-plane ICP.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TrackingMode {
+    /// Point-to-plane ICP only.
+    Icp,
+    /// ICP plus ElasticFusion's photometric term on grey intensity (`A = A_rgb + w²·A_icp`).
+    IcpRgb,
+    /// ICP plus the SegICP-DSR label term `E_label` (`A = A_label + w²·A_icp`).
+    IcpLabel,
+    /// No tracking: the pose is taken as given (the kinematic or true prior); fusion only.
+    None,
+}
+
+impl TrackingMode {
+    /// Short name for tables.
+    pub fn name(&self) -> &'static str {
+        match self {
+            TrackingMode::Icp => "icp",
+            TrackingMode::IcpRgb => "icp+rgb",
+            TrackingMode::IcpLabel => "icp+label",
+            TrackingMode::None => "none",
+        }
+    }
+}
+
+/// How the tracker's initial guess of each frame's pose is formed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum InitMode {
+    /// The previous frame's pose (constant position, as ElasticFusion).
+    Previous,
+    /// The previous pose moved by the prior's relative motion between the two frames
+    /// (`T_prev * T_prior_prev⁻¹ * T_prior_now`): robot head kinematics as an odometry guess. A constant bias
+    /// of the prior (a hand-eye error) cancels. Falls back to `Previous` on frames without a prior.
+    PriorMotion,
+    /// The prior pose itself (absolute kinematics). Falls back to `Previous` on frames without a prior.
+    PriorAbsolute,
+}
+
+/// Everything the pipeline can be tuned with.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FusionParams {
+    /// Tracking terms.
+    pub mode: TrackingMode,
+    /// Initial-guess policy.
+    pub init: InitMode,
+    /// Closest depth used, metres (ElasticFusion 0.3).
+    pub min_depth_m: f32,
+    /// Farthest depth used, metres (ElasticFusion 3.0).
+    pub max_depth_m: f32,
+    /// Bilateral filter half window, pixels (6 gives ElasticFusion's 13x13).
+    pub bilateral_radius: usize,
+    /// Bilateral spatial sigma, pixels (4.5).
+    pub bilateral_sigma_px: f32,
+    /// Bilateral range sigma, metres (0.03).
+    pub bilateral_sigma_m: f32,
+    /// Exact 2-D bilateral filter (169 taps per pixel) instead of the separable approximation over the same
+    /// 13x13 window (rows then columns, 26 taps). The separable filter is the default because the exact one
+    /// alone costs more than a 30 Hz frame budget on two cores.
+    pub bilateral_exact: bool,
+    /// Track with raw-depth vertices (normals still from the filtered depth) instead of ElasticFusion's
+    /// filtered vertices: the map holds raw positions, and the filter's blending across depth steps of a
+    /// few centimetres otherwise biases the alignment.
+    pub track_raw_vertices: bool,
+    /// Gauss-Newton iterations per pyramid level, fine to coarse (ElasticFusion 4, 5, 10).
+    pub iterations: [usize; PYRAMID_LEVELS],
+    /// ICP association distance, metres (0.10).
+    pub icp_max_distance_m: f32,
+    /// ICP normal angle limit, radians (20 degrees).
+    pub icp_max_angle_rad: f32,
+    /// Huber threshold of the point-to-plane residual, metres (ElasticFusion has none; points on both sides
+    /// of an occluding edge that pass the 0.10 m gate otherwise pull with their full offset).
+    pub icp_huber_m: f32,
+    /// Weight of ICP against the image term: `A = A_image + w²·A_icp` (10).
+    pub icp_weight: f32,
+    /// Scale of label ids when used as the label "intensity" S (ids are multiplied by this).
+    pub label_intensity_scale: f32,
+    /// Huber threshold of the image residual, in intensity units (labels: ids x scale; grey: 0..1).
+    pub image_huber: f32,
+    /// Stop a level's iterations when the update is below this (radians + metres).
+    pub convergence_eps: f64,
+    /// Fewest ICP correspondences for a level to be trusted.
+    pub min_correspondences: usize,
+    /// Confidence above which a surfel is stable (10).
+    pub confidence_threshold: f32,
+    /// Frames after which a still unstable surfel is removed (20).
+    pub unstable_window_frames: u64,
+    /// Sigma of ElasticFusion's radial measurement weight exp(-γ²/2σ²), γ the normalised distance from the
+    /// image centre (0.6).
+    pub weight_sigma: f32,
+    /// Largest angle between a measurement's and a surfel's normals for them to fuse, radians.
+    pub fuse_max_angle_rad: f32,
+    /// Fusion distance along the surfel normal: max(this, 3 σ_z(z)), metres.
+    pub fuse_min_distance_m: f32,
+    /// Kinect depth noise coefficient: σ_z = k·z² (Khoshelham & Elberink 2012: 1.42e-3 /m).
+    pub depth_noise_k: f32,
+    /// Label histogram total above which all bins are halved, so a surfel whose object really changed can
+    /// relabel, while one bad frame cannot flip it.
+    pub label_histogram_cap: f32,
+}
+
+impl Default for FusionParams {
+    fn default() -> Self {
+        Self {
+            mode: TrackingMode::IcpLabel,
+            init: InitMode::Previous,
+            min_depth_m: 0.3,
+            max_depth_m: 3.0,
+            bilateral_radius: 6,
+            bilateral_sigma_px: 4.5,
+            bilateral_sigma_m: 0.03,
+            bilateral_exact: false,
+            track_raw_vertices: true,
+            iterations: [4, 5, 10],
+            icp_max_distance_m: 0.10,
+            icp_max_angle_rad: 20f32.to_radians(),
+            icp_huber_m: 0.003,
+            icp_weight: 10.0,
+            label_intensity_scale: 1.0,
+            image_huber: 0.5,
+            convergence_eps: 1e-6,
+            min_correspondences: 200,
+            confidence_threshold: 10.0,
+            unstable_window_frames: 20,
+            weight_sigma: 0.6,
+            fuse_max_angle_rad: 30f32.to_radians(),
+            fuse_min_distance_m: 0.005,
+            depth_noise_k: 1.42e-3,
+            label_histogram_cap: 200.0,
+        }
+    }
+}
+
+impl FusionParams {
+    /// Checks every field's range.
+    ///
+    /// # Errors
+    /// [`FusionError::BadParameter`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), FusionError> {
+        let bad = |name: &'static str, value: String, why: &'static str| {
+            Err(FusionError::BadParameter { name, value, why })
+        };
+        if !(self.min_depth_m > 0.0 && self.max_depth_m > self.min_depth_m) {
+            return bad(
+                "min_depth_m/max_depth_m",
+                format!("{}..{}", self.min_depth_m, self.max_depth_m),
+                "0 < min < max",
+            );
+        }
+        if self.bilateral_radius > 15 {
+            return bad("bilateral_radius", self.bilateral_radius.to_string(), "at most 15 pixels");
+        }
+        if !(self.bilateral_sigma_px > 0.0 && self.bilateral_sigma_m > 0.0) {
+            return bad(
+                "bilateral_sigma",
+                format!("{} px, {} m", self.bilateral_sigma_px, self.bilateral_sigma_m),
+                "> 0",
+            );
+        }
+        if self.icp_max_distance_m.is_nan() || self.icp_max_distance_m <= 0.0 {
+            return bad("icp_max_distance_m", self.icp_max_distance_m.to_string(), "> 0");
+        }
+        if !(self.icp_max_angle_rad > 0.0 && self.icp_max_angle_rad < std::f32::consts::FRAC_PI_2) {
+            return bad("icp_max_angle_rad", self.icp_max_angle_rad.to_string(), "in (0, pi/2)");
+        }
+        if !(self.icp_weight > 0.0 && self.icp_weight.is_finite()) {
+            return bad("icp_weight", self.icp_weight.to_string(), "finite and > 0");
+        }
+        if self.confidence_threshold.is_nan() || self.confidence_threshold < 0.0 {
+            return bad("confidence_threshold", self.confidence_threshold.to_string(), ">= 0");
+        }
+        if self.weight_sigma.is_nan() || self.weight_sigma <= 0.0 {
+            return bad("weight_sigma", self.weight_sigma.to_string(), "> 0");
+        }
+        if self.label_histogram_cap.is_nan() || self.label_histogram_cap < 2.0 {
+            return bad("label_histogram_cap", self.label_histogram_cap.to_string(), ">= 2");
+        }
+        Ok(())
+    }
+}

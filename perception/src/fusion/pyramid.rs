@@ -1,0 +1,320 @@
+//! Vertex, normal and image-intensity maps and their 3-level pyramids, for the live frame and for the map's
+//! predicted view alike.
+//!
+//! Invalid vertices have z = 0; invalid normals are zero; invalid intensities are NaN. Every buffer is
+//! allocated once, at the camera's size, and rewritten in place each frame.
+
+use rayon::prelude::*;
+
+use super::camera::FusionCamera;
+
+/// Largest step between neighbouring vertices that still gives a normal, metres (a depth edge otherwise).
+const NORMAL_MAX_STEP_M: f32 = 0.05;
+/// Pixels of a 2x2 block further than this in depth from the block's first valid pixel are left out of its
+/// average, metres (3 σ_r of the bilateral filter).
+const DOWNSAMPLE_MAX_DZ_M: f32 = 0.09;
+
+/// The maps of one pyramid level, row-major.
+#[derive(Clone, Debug)]
+pub struct LevelMaps {
+    /// Width, pixels.
+    pub width: usize,
+    /// Height, pixels.
+    pub height: usize,
+    /// Vertices in the camera frame, metres (z = 0: invalid).
+    pub vertex: Vec<[f32; 3]>,
+    /// Unit normals in the camera frame, turned towards the camera (zero: invalid).
+    pub normal: Vec<[f32; 3]>,
+    /// Image intensity (label ids x scale, or grey 0..1), smoothed by a 3x3 binomial kernel; NaN: invalid.
+    pub intensity: Vec<f32>,
+    /// Intensity gradient (d/du, d/dv) per pixel of this level; NaN: invalid. Filled for the model only.
+    pub gradient: Vec<[f32; 2]>,
+    scratch: Vec<f32>,
+}
+
+impl LevelMaps {
+    fn new(width: usize, height: usize) -> Self {
+        let n = width * height;
+        Self {
+            width,
+            height,
+            vertex: vec![[0.0; 3]; n],
+            normal: vec![[0.0; 3]; n],
+            intensity: vec![f32::NAN; n],
+            gradient: vec![[f32::NAN; 2]; n],
+            scratch: vec![f32::NAN; n],
+        }
+    }
+
+    /// Number of valid vertices.
+    pub fn valid_count(&self) -> usize {
+        self.vertex.iter().filter(|v| v[2] > 0.0).count()
+    }
+}
+
+/// The three levels (0 = full resolution).
+#[derive(Clone, Debug)]
+pub struct MapPyramid {
+    /// Levels, fine to coarse.
+    pub levels: Vec<LevelMaps>,
+}
+
+impl MapPyramid {
+    /// Buffers for `camera`'s size.
+    pub fn new(camera: &FusionCamera) -> Self {
+        Self { levels: camera.levels.iter().map(|l| LevelMaps::new(l.width, l.height)).collect() }
+    }
+
+    /// Fills level 0's vertices from depth (metres, 0 invalid) through the camera's ray table.
+    pub fn set_depth(&mut self, camera: &FusionCamera, depth_m: &[f32]) {
+        let l0 = &mut self.levels[0];
+        let w = l0.width;
+        l0.vertex.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+            for (u, out) in row.iter_mut().enumerate() {
+                let i = v * w + u;
+                let z = depth_m[i];
+                *out = if z > 0.0 {
+                    let r = camera.ray(i);
+                    [r[0] * z, r[1] * z, z]
+                } else {
+                    [0.0; 3]
+                };
+            }
+        });
+    }
+
+    /// From level 0's vertices and intensities (already set): level-0 normals, then the coarser levels by
+    /// 2x2 block averaging (depth-edge aware), each level's intensities smoothed, and, when `gradients`,
+    /// the intensity gradients.
+    pub fn build(&mut self, with_intensity: bool, gradients: bool) {
+        {
+            let l0 = &mut self.levels[0];
+            compute_normals(&l0.vertex, l0.width, l0.height, &mut l0.normal);
+        }
+        self.build_from_level0(with_intensity, gradients);
+    }
+
+    /// Level-0 normals from level-0 vertices only (the other levels untouched).
+    pub fn compute_level0_normals(&mut self) {
+        let l0 = &mut self.levels[0];
+        compute_normals(&l0.vertex, l0.width, l0.height, &mut l0.normal);
+    }
+
+    /// As [`MapPyramid::build`] but keeping level 0's normals as they are (the predicted view sets them).
+    pub fn build_from_level0(&mut self, with_intensity: bool, gradients: bool) {
+        for l in 1..self.levels.len() {
+            let (fine, coarse) = self.levels.split_at_mut(l);
+            downsample(&fine[l - 1], &mut coarse[0], with_intensity);
+        }
+        if with_intensity {
+            for level in &mut self.levels {
+                smooth_intensity(level);
+                if gradients {
+                    compute_gradients(level);
+                }
+            }
+        }
+    }
+}
+
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn norm2(a: [f32; 3]) -> f32 {
+    a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+}
+
+/// Normals by central differences: n = (V(u+1) - V(u-1)) x (V(v+1) - V(v-1)), turned to face the camera.
+pub fn compute_normals(vertex: &[[f32; 3]], width: usize, height: usize, normal: &mut [[f32; 3]]) {
+    let max2 = (2.0 * NORMAL_MAX_STEP_M) * (2.0 * NORMAL_MAX_STEP_M);
+    normal.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
+        for (u, n) in row.iter_mut().enumerate() {
+            *n = [0.0; 3];
+            if u == 0 || v == 0 || u + 1 >= width || v + 1 >= height {
+                continue;
+            }
+            let i = v * width + u;
+            let (l, r, t, b) = (vertex[i - 1], vertex[i + 1], vertex[i - width], vertex[i + width]);
+            if vertex[i][2] <= 0.0 || l[2] <= 0.0 || r[2] <= 0.0 || t[2] <= 0.0 || b[2] <= 0.0 {
+                continue;
+            }
+            let dx = sub(r, l);
+            let dy = sub(b, t);
+            if norm2(dx) > max2 || norm2(dy) > max2 {
+                continue;
+            }
+            let c =
+                [dx[1] * dy[2] - dx[2] * dy[1], dx[2] * dy[0] - dx[0] * dy[2], dx[0] * dy[1] - dx[1] * dy[0]];
+            let len = norm2(c).sqrt();
+            if len <= 1e-12 {
+                continue;
+            }
+            let p = vertex[i];
+            let s = if c[0] * p[0] + c[1] * p[1] + c[2] * p[2] > 0.0 { -1.0 / len } else { 1.0 / len };
+            *n = [c[0] * s, c[1] * s, c[2] * s];
+        }
+    });
+}
+
+fn downsample(fine: &LevelMaps, coarse: &mut LevelMaps, with_intensity: bool) {
+    let fw = fine.width;
+    let cw = coarse.width;
+    let LevelMaps { vertex, normal, intensity, .. } = coarse;
+    vertex
+        .par_chunks_mut(cw)
+        .zip(normal.par_chunks_mut(cw))
+        .zip(intensity.par_chunks_mut(cw))
+        .enumerate()
+        .for_each(|(v, ((vrow, nrow), irow))| {
+            for u in 0..cw {
+                let idx = [
+                    (2 * v) * fw + 2 * u,
+                    (2 * v) * fw + 2 * u + 1,
+                    (2 * v + 1) * fw + 2 * u,
+                    (2 * v + 1) * fw + 2 * u + 1,
+                ];
+                let reference = idx.iter().map(|&i| fine.vertex[i][2]).find(|&z| z > 0.0);
+                let (mut sv, mut sn, mut count, mut ncount) = ([0.0f32; 3], [0.0f32; 3], 0.0f32, 0);
+                let (mut si, mut icount) = (0.0f32, 0.0f32);
+                if let Some(z0) = reference {
+                    for &i in &idx {
+                        let p = fine.vertex[i];
+                        if p[2] <= 0.0 || (p[2] - z0).abs() > DOWNSAMPLE_MAX_DZ_M {
+                            continue;
+                        }
+                        for k in 0..3 {
+                            sv[k] += p[k];
+                        }
+                        count += 1.0;
+                        let n = fine.normal[i];
+                        if n[2] != 0.0 || n[0] != 0.0 || n[1] != 0.0 {
+                            for k in 0..3 {
+                                sn[k] += n[k];
+                            }
+                            ncount += 1;
+                        }
+                        if with_intensity {
+                            let a = fine.intensity[i];
+                            if a.is_finite() {
+                                si += a;
+                                icount += 1.0;
+                            }
+                        }
+                    }
+                }
+                if count > 0.0 {
+                    vrow[u] = [sv[0] / count, sv[1] / count, sv[2] / count];
+                } else {
+                    vrow[u] = [0.0; 3];
+                }
+                let len = norm2(sn).sqrt();
+                nrow[u] =
+                    if ncount > 0 && len > 1e-6 { [sn[0] / len, sn[1] / len, sn[2] / len] } else { [0.0; 3] };
+                irow[u] = if icount > 0.0 { si / icount } else { f32::NAN };
+            }
+        });
+}
+
+/// 3x3 binomial smoothing of the intensity (invalid pixels stay invalid and give no weight).
+fn smooth_intensity(level: &mut LevelMaps) {
+    let (w, h) = (level.width, level.height);
+    let LevelMaps { intensity, scratch, .. } = level;
+    scratch.copy_from_slice(intensity);
+    let src = &*scratch;
+    intensity.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+        for (u, out) in row.iter_mut().enumerate() {
+            let c = src[v * w + u];
+            if !c.is_finite() {
+                continue;
+            }
+            let (mut s, mut sw) = (0.0f32, 0.0f32);
+            for dv in -1i32..=1 {
+                let y = v as i32 + dv;
+                if y < 0 || y >= h as i32 {
+                    continue;
+                }
+                for du in -1i32..=1 {
+                    let x = u as i32 + du;
+                    if x < 0 || x >= w as i32 {
+                        continue;
+                    }
+                    let a = src[y as usize * w + x as usize];
+                    if a.is_finite() {
+                        let wt = ((2 - dv.abs()) * (2 - du.abs())) as f32;
+                        s += wt * a;
+                        sw += wt;
+                    }
+                }
+            }
+            *out = s / sw;
+        }
+    });
+}
+
+/// Central-difference gradients of the intensity.
+fn compute_gradients(level: &mut LevelMaps) {
+    let (w, h) = (level.width, level.height);
+    let LevelMaps { intensity, gradient, .. } = level;
+    let src = &*intensity;
+    gradient.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+        for (u, g) in row.iter_mut().enumerate() {
+            *g = [f32::NAN; 2];
+            if u == 0 || v == 0 || u + 1 >= w || v + 1 >= h {
+                continue;
+            }
+            let i = v * w + u;
+            let (l, r, t, b) = (src[i - 1], src[i + 1], src[i - w], src[i + w]);
+            if l.is_finite() && r.is_finite() && t.is_finite() && b.is_finite() {
+                *g = [0.5 * (r - l), 0.5 * (b - t)];
+            }
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robots::{CameraModel, Intrinsics};
+
+    #[test]
+    fn plane_gives_constant_normals_at_every_level() {
+        let cam = FusionCamera::new(&CameraModel::pinhole(Intrinsics {
+            width: 64,
+            height: 48,
+            fx: 60.0,
+            fy: 60.0,
+            cx: 31.5,
+            cy: 23.5,
+        }));
+        // Plane z = 1 + 0.5 x  → normal ∝ (0.5, 0, -1) facing the camera.
+        let mut depth = vec![0.0f32; 64 * 48];
+        for (i, d) in depth.iter_mut().enumerate() {
+            let r = cam.ray(i);
+            *d = 1.0 / (1.0 - 0.5 * r[0]);
+        }
+        let mut pyr = MapPyramid::new(&cam);
+        pyr.set_depth(&cam, &depth);
+        pyr.levels[0].intensity.iter_mut().enumerate().for_each(|(i, a)| *a = (i % 64) as f32);
+        pyr.build(true, true);
+        let want = {
+            let n = [0.5f32, 0.0, -1.0];
+            let l = norm2(n).sqrt();
+            [n[0] / l, n[1] / l, n[2] / l]
+        };
+        for level in &pyr.levels {
+            let mut count = 0;
+            for n in &level.normal {
+                if n[2] != 0.0 {
+                    assert!((n[0] - want[0]).abs() < 1e-3 && (n[2] - want[2]).abs() < 1e-3, "{n:?}");
+                    count += 1;
+                }
+            }
+            assert!(count > level.width * level.height / 2);
+            // The intensity ramps by one per level-0 column: 2^l per level pixel, away from borders.
+            let g = level.gradient[(level.height / 2) * level.width + level.width / 2];
+            let s = (64 / level.width) as f32;
+            assert!((g[0] - s).abs() < 1e-3 && g[1].abs() < 1e-3, "{g:?}");
+        }
+    }
+}

@@ -1,0 +1,270 @@
+//! Frame-to-model tracking: projective data association against the predicted view, point-to-plane ICP and
+//! an image term (labels or grey), solved jointly as one 6x6 Gauss-Newton system per iteration,
+//! coarse to fine over the 3-level pyramid.
+//!
+//! The unknown is `T_pred_cur`, the live camera in the predicted view's camera frame. A point `v` of the live
+//! frame maps to `p = T v`; it projects into the predicted view at `π(p)`. With the left update
+//! `p ← p + ω × p + τ`:
+//! - ICP residual `r = n_m · (p − q_m)`, Jacobian `[p × n_m, n_m]`, kept when `|p − q_m| < 0.10 m` and the
+//!   normals are within 20 degrees (ElasticFusion);
+//! - image residual `r = S_model(π(p)) − S_live(u)`, Jacobian `[p × g, g]` with `g = ∇S_model · ∂π/∂p`
+//!   (the label term `E_label = Σ (S(u, C_t) − S(ζ(ξ), Ĉ_{t−1}))²` of SegICP-DSR, or ElasticFusion's
+//!   photometric term on grey), Huber-weighted, kept only where the ICP association holds;
+//! - `A = A_image + w²·A_icp`, `b = b_image + w²·b_icp`, `δ = −A⁻¹ b`.
+
+use nalgebra::{Isometry3, Matrix6, Translation3, UnitQuaternion, Vector3, Vector6};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::camera::FusionCamera;
+use super::math::{cross, dot, is_valid_normal, sub, Rigid32};
+use super::params::{FusionParams, TrackingMode, PYRAMID_LEVELS};
+use super::pyramid::{LevelMaps, MapPyramid};
+
+/// Normal equations of one term: the upper triangle of JᵀWJ (21), JᵀWr (6), the residual sum of squares and
+/// the count.
+#[derive(Clone, Copy, Debug, Default)]
+struct Normal {
+    a: [f64; 21],
+    b: [f64; 6],
+    sse: f64,
+    n: usize,
+}
+
+impl Normal {
+    #[inline]
+    fn add(&mut self, j: [f32; 6], r: f32, w: f32) {
+        let j: [f64; 6] = j.map(|x| x as f64);
+        let (r, w) = (r as f64, w as f64);
+        let mut k = 0;
+        for a in 0..6 {
+            let wa = w * j[a];
+            for jb in &j[a..] {
+                self.a[k] += wa * jb;
+                k += 1;
+            }
+            self.b[a] += wa * r;
+        }
+        self.sse += w * r * r;
+        self.n += 1;
+    }
+
+    fn merge(mut self, o: Normal) -> Normal {
+        for k in 0..21 {
+            self.a[k] += o.a[k];
+        }
+        for k in 0..6 {
+            self.b[k] += o.b[k];
+        }
+        self.sse += o.sse;
+        self.n += o.n;
+        self
+    }
+
+    fn matrices(&self) -> (Matrix6<f64>, Vector6<f64>) {
+        let mut m = Matrix6::zeros();
+        let mut k = 0;
+        for a in 0..6 {
+            for b in a..6 {
+                m[(a, b)] = self.a[k];
+                m[(b, a)] = self.a[k];
+                k += 1;
+            }
+        }
+        (m, Vector6::from_column_slice(&self.b))
+    }
+}
+
+/// What tracking found for one frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TrackingStats {
+    /// Gauss-Newton iterations run, all levels.
+    pub iterations: usize,
+    /// ICP correspondences at the finest level's last iteration.
+    pub icp_correspondences: usize,
+    /// Image-term correspondences at the finest level's last iteration.
+    pub image_correspondences: usize,
+    /// RMS point-to-plane residual at the last iteration, metres.
+    pub icp_rmse_m: f64,
+    /// False when the finest level had too few correspondences (the pose is then the initial guess moved
+    /// only by the levels that worked).
+    pub converged: bool,
+}
+
+#[inline]
+fn bilinear(level: &LevelMaps, x: f32, y: f32) -> Option<(f32, [f32; 2])> {
+    if x < 0.0 || y < 0.0 {
+        return None;
+    }
+    let (x0, y0) = (x as usize, y as usize);
+    if x0 + 1 >= level.width || y0 + 1 >= level.height {
+        return None;
+    }
+    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+    let i = y0 * level.width + x0;
+    let idx = [i, i + 1, i + level.width, i + level.width + 1];
+    let wts = [(1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy];
+    let (mut s, mut g) = (0.0f32, [0.0f32; 2]);
+    for k in 0..4 {
+        let a = level.intensity[idx[k]];
+        let gr = level.gradient[idx[k]];
+        if !(a.is_finite() && gr[0].is_finite()) {
+            return None;
+        }
+        s += wts[k] * a;
+        g[0] += wts[k] * gr[0];
+        g[1] += wts[k] * gr[1];
+    }
+    Some((s, g))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn accumulate(
+    camera: &FusionCamera,
+    live: &LevelMaps,
+    model: &LevelMaps,
+    level: usize,
+    t: &Rigid32,
+    params: &FusionParams,
+    use_image: bool,
+) -> (Normal, Normal) {
+    let w = live.width;
+    let max_d2 = params.icp_max_distance_m * params.icp_max_distance_m;
+    let cos_max = params.icp_max_angle_rad.cos();
+    let (lfx, lfy) = (camera.levels[level].fx, camera.levels[level].fy);
+    let huber = params.image_huber;
+    // Robust weights only at full resolution: at the coarse levels the misalignment itself is larger than
+    // the threshold and Huber weights would slow convergence down.
+    let icp_huber = if level == 0 { params.icp_huber_m } else { f32::INFINITY };
+    live.vertex
+        .par_chunks(w)
+        .zip(live.normal.par_chunks(w))
+        .enumerate()
+        .fold(
+            || (Normal::default(), Normal::default()),
+            |(mut icp, mut img), (v, (vrow, nrow))| {
+                for u in 0..w {
+                    let vl = vrow[u];
+                    let nl = nrow[u];
+                    if vl[2] <= 0.0 || !is_valid_normal(nl) {
+                        continue;
+                    }
+                    let p = t.apply(vl);
+                    let Some(px0) = camera.project(p) else { continue };
+                    let px = FusionCamera::to_level(px0, level);
+                    let (mu, mv) = (px[0].round(), px[1].round());
+                    if mu < 0.0 || mv < 0.0 || mu >= model.width as f32 || mv >= model.height as f32 {
+                        continue;
+                    }
+                    let j = mv as usize * model.width + mu as usize;
+                    let q = model.vertex[j];
+                    let nq = model.normal[j];
+                    if q[2] <= 0.0 || !is_valid_normal(nq) {
+                        continue;
+                    }
+                    let d = sub(p, q);
+                    if dot(d, d) > max_d2 || dot(t.rotate(nl), nq) < cos_max {
+                        continue;
+                    }
+                    let r = dot(nq, d);
+                    let c = cross(p, nq);
+                    let wr = if r.abs() <= icp_huber { 1.0 } else { icp_huber / r.abs() };
+                    icp.add([c[0], c[1], c[2], nq[0], nq[1], nq[2]], r, wr);
+                    if !use_image {
+                        continue;
+                    }
+                    let a_live = live.intensity[v * w + u];
+                    if !a_live.is_finite() {
+                        continue;
+                    }
+                    let Some((a_model, g)) = bilinear(model, px[0], px[1]) else { continue };
+                    if g[0] == 0.0 && g[1] == 0.0 {
+                        // Flat intensity: no information about motion, only noise in the residual.
+                        continue;
+                    }
+                    let iz = 1.0 / p[2];
+                    let gw = [
+                        g[0] * lfx * iz,
+                        g[1] * lfy * iz,
+                        -(g[0] * lfx * p[0] + g[1] * lfy * p[1]) * iz * iz,
+                    ];
+                    let ri = a_model - a_live;
+                    let wt = if ri.abs() <= huber { 1.0 } else { huber / ri.abs() };
+                    let c = cross(p, gw);
+                    img.add([c[0], c[1], c[2], gw[0], gw[1], gw[2]], ri, wt);
+                }
+                (icp, img)
+            },
+        )
+        .reduce(|| (Normal::default(), Normal::default()), |a, b| (a.0.merge(b.0), a.1.merge(b.1)))
+}
+
+/// Tracks the live pyramid against the model's predicted view, from `init` (`T_pred_cur`).
+pub fn track(
+    camera: &FusionCamera,
+    live: &MapPyramid,
+    model: &MapPyramid,
+    params: &FusionParams,
+    init: Isometry3<f64>,
+) -> (Isometry3<f64>, TrackingStats) {
+    let use_image = matches!(params.mode, TrackingMode::IcpRgb | TrackingMode::IcpLabel);
+    let w2 = (params.icp_weight as f64).powi(2);
+    let mut t = init;
+    let mut stats = TrackingStats {
+        iterations: 0,
+        icp_correspondences: 0,
+        image_correspondences: 0,
+        icp_rmse_m: 0.0,
+        converged: false,
+    };
+    for level in (0..PYRAMID_LEVELS).rev() {
+        let min_corr = (params.min_correspondences >> (2 * level)).max(12);
+        for _ in 0..params.iterations[level] {
+            let (icp, img) = accumulate(
+                camera,
+                &live.levels[level],
+                &model.levels[level],
+                level,
+                &Rigid32::from_isometry(&t),
+                params,
+                use_image,
+            );
+            stats.iterations += 1;
+            if level == 0 {
+                stats.icp_correspondences = icp.n;
+                stats.image_correspondences = img.n;
+                stats.icp_rmse_m = if icp.n > 0 { (icp.sse / icp.n as f64).sqrt() } else { 0.0 };
+            }
+            if icp.n < min_corr {
+                break;
+            }
+            let (ai, bi) = icp.matrices();
+            let (mut a, mut b) = (ai * w2, bi * w2);
+            if use_image && img.n > 0 {
+                let (ag, bg) = img.matrices();
+                a += ag;
+                b += bg;
+            }
+            // A tiny Levenberg term keeps directions the data does not constrain from drifting.
+            let damp = 1e-9 * a.trace().max(1e-12);
+            for k in 0..6 {
+                a[(k, k)] += damp;
+            }
+            let Some(chol) = a.cholesky() else { break };
+            let delta = -chol.solve(&b);
+            let rot = UnitQuaternion::from_scaled_axis(Vector3::new(delta[0], delta[1], delta[2]));
+            let step = Isometry3::from_parts(Translation3::new(delta[3], delta[4], delta[5]), rot);
+            t = step * t;
+            // Keep the quaternion unit: poses are chained frame after frame and the error of an unnormalised
+            // quaternion compounds through inverse-and-compose (the norm error triples per frame).
+            t.rotation.renormalize();
+            if level == 0 {
+                stats.converged = true;
+            }
+            if delta.norm() < params.convergence_eps {
+                break;
+            }
+        }
+    }
+    (t, stats)
+}
