@@ -126,7 +126,8 @@ mod tests {
         let d = CornerDetector::new(&t).unwrap();
         // The plate texture itself seen head-on: 40 px per square, 20 px margin; corner (i, j) squares from
         // the pattern origin is at texel boundary 20 + 40 i, i.e. pixel coordinate 20 + 40 i - 0.5.
-        let img = t.plate_image(40).unwrap();
+        // A little optical blur: ChESS needs a grey-level saddle, not a binary step on the pixel grid.
+        let img = image::imageops::blur(&t.plate_image(40).unwrap(), 1.0);
         let corners = d.detect(&img, "plate").unwrap();
         assert!(corners.len() >= 30, "found {}", corners.len());
         for c in &corners {

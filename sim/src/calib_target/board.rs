@@ -75,12 +75,44 @@ impl TargetBoard {
     }
 }
 
-/// The designed mount of a plate on the flange: its centre 0.15 m out along the flange z axis, printed
-/// face outwards (target z = -flange z), target x along flange x.
-pub fn design_mount(board: &TargetBoard) -> Isometry3<f64> {
-    let r = nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI);
+/// Bracket angle of [`design_mount`] used by the tools (rad): the plate normal 45 degrees from the flange
+/// axis. Measured with the default pose set (40 poses): a face-on plate (0) needs the wrist folded back
+/// towards the camera and reaches only about 0.85 m from it; a side mount (90 degrees) reaches about 1.05 m
+/// but the ChArUco grid detection then failed in 8 of 40 RGB images; 45 degrees reaches about 0.9 m with
+/// every image detected.
+pub const DESIGN_BRACKET_RAD: f64 = std::f64::consts::FRAC_PI_4;
+
+/// The designed mount of a plate on the flange: a bracket holding the plate with its centre 0.15 m out
+/// along the flange z axis and its printed face normal turned from flange +z towards flange +x by
+/// `bracket_rad` (target z = -face normal, target x in the flange x-z plane).
+pub fn design_mount(board: &TargetBoard, bracket_rad: f64) -> Isometry3<f64> {
+    use nalgebra::{UnitQuaternion, Vector3};
+    let r = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), bracket_rad)
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
     let c = board.centre();
     // Flange position of the plate centre: (0, 0, 0.15) = t + R c.
-    let t = nalgebra::Vector3::new(0.0, 0.0, 0.15) - r * c.coords;
+    let t = Vector3::new(0.0, 0.0, 0.15) - r * c.coords;
     Isometry3::from_parts(t.into(), r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn design_mount_turns_the_face_and_keeps_the_centre_on_the_axis() {
+        let img = GrayImage::from_pixel(10, 8, image::Luma([255]));
+        let b = TargetBoard::new(img, [-0.02, -0.02], [0.4, 0.3]).unwrap();
+        for (angle, normal) in
+            [(0.0, nalgebra::Vector3::z()), (std::f64::consts::FRAC_PI_2, nalgebra::Vector3::x())]
+        {
+            let t = design_mount(&b, angle);
+            let c = t * b.centre();
+            assert!((c.coords - nalgebra::Vector3::new(0.0, 0.0, 0.15)).norm() < 1e-12);
+            // The printed face looks along -z of the target frame.
+            let n = t.rotation * -nalgebra::Vector3::z();
+            assert!((n - normal).norm() < 1e-12, "{n}");
+        }
+        assert!(TargetBoard::new(GrayImage::new(0, 0), [0.0; 2], [1.0; 2]).is_err());
+    }
 }
