@@ -15,6 +15,9 @@ pub const ENGINE_MAX_SHIFT_M: f64 = 0.002;
 pub const ENGINE_MAX_ROTATION_RAD: f64 = 1.0 * std::f64::consts::PI / 180.0;
 /// Change of the funnel's pose in the gripper that counts as slipped (m).
 pub const FUNNEL_SLIP_M: f64 = 0.003;
+/// Depth below the rim plane (m) the tip must pass to count as having entered: contact compliance lets a tip
+/// resting on the rim sit a fraction of a millimetre below it.
+pub const TIP_ENTRY_M: f64 = 0.001;
 /// Funnel–engine force that counts as a rim collision when the tip never entered (N).
 pub const RIM_FORCE_N: f64 = 2.0;
 
@@ -80,7 +83,7 @@ pub fn score_funnel_insertion(
         None
     } else if !engine_ok {
         Some(FunnelFailure::EnginePushed)
-    } else if monitor.max_tip_depth_m < 0.0 && monitor.peak_object_engine_n > RIM_FORCE_N {
+    } else if monitor.max_tip_depth_m < TIP_ENTRY_M && monitor.peak_object_engine_n > RIM_FORCE_N {
         Some(FunnelFailure::RimCollision)
     } else if slip > FUNNEL_SLIP_M {
         Some(FunnelFailure::SlippedInHand)
