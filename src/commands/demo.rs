@@ -11,6 +11,8 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Isometry3;
+use perception::fusion::io::map_to_cloud;
+use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
 use perception::registration::{pose_error, PoseError};
 use robots::sensor::{Frame, FrameTruth, PoseRecord};
 use robots::Kinect1Rig;
@@ -235,6 +237,14 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
     );
     let mut records = Vec::new();
     let mut previous: Vec<Option<Isometry3<f64>>> = vec![None; perceiver.models.len()];
+    let mut previous_dsr: Vec<Option<Isometry3<f64>>> = vec![None; perceiver.models.len()];
+    // The head kinematics give each frame's camera pose prior; tracking refines it against the map.
+    // A 30-frame sweep sees each object in fewer frames than a 30 Hz stream would, so a surfel counts as
+    // stable after about 4 observations instead of ElasticFusion's 10.
+    let fusion_params =
+        FusionParams { init: InitMode::PriorMotion, confidence_threshold: 4.0, ..FusionParams::default() };
+    let mut fusion = Fusion::new(&SensorSetup::kinect(&perceiver.rig), fusion_params.clone())?;
+    let mut surfels = 0usize;
     let mut first_frame: Option<(Frame, FrameTruth)> = None;
     for i in 0..args.frames {
         let (pan, tilt) = head[i % head.len()];
@@ -246,6 +256,31 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
             previous[k] = est.t_world_object.as_ref().ok().copied();
             let t_true = truth_pose(&truth, &est.object);
             records.push(record(args, &scene.name, i as u64, Method::SegIcp, &perceiver, est, t_true.as_ref()));
+        }
+
+        // SegICP-DSR: fuse the frame, then register on the map fused so far.
+        let t_world_ir_prior = perceiver.t_world_ir(&frame.joints)?;
+        if i == 0 {
+            fusion.set_initial_pose(t_world_ir_prior);
+        }
+        let report = fusion.process(&FrameInput {
+            index: frame.index,
+            time_s: frame.time_s,
+            depth: &frame.depth_mm,
+            depth_scale_m: 0.001,
+            rgb: Some(&frame.rgb),
+            labels: Some(labels),
+            t_world_prior: Some(t_world_ir_prior),
+        })?;
+        surfels = report.surfels;
+        // Young maps have few confident surfels: ramp the confidence gate up to ElasticFusion's threshold.
+        let min_conf = (fusion.frames() as f32 * 0.5).clamp(1.0, fusion_params.confidence_threshold);
+        let camera_origin = report.t_world_camera * nalgebra::Point3::origin();
+        let map_cloud = map_to_cloud(fusion.map(), min_conf, None, camera_origin);
+        for (k, est) in perceiver.fused(&map_cloud, &previous_dsr).iter().enumerate() {
+            previous_dsr[k] = est.t_world_object.as_ref().ok().copied();
+            let t_true = truth_pose(&truth, &est.object);
+            records.push(record(args, &scene.name, i as u64, Method::SegIcpDsr, &perceiver, est, t_true.as_ref()));
         }
         if first_frame.is_none() {
             first_frame = Some((frame, truth));
@@ -262,6 +297,11 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         "{} frames of a head sweep; labels: {:?}; calibration: {:?}. Errors are against the simulator's truth \
          (symmetry-aware for the funnel and the oil bottle).",
         args.frames, perceiver.labels, perceiver.calibration
+    ));
+    report.paragraph(&format!(
+        "Fusion: tracking {} with head-kinematics priors; {} surfels in the final map.",
+        fusion_params.mode.name(),
+        surfels
     ));
     if let Some((frame, truth)) = &first_frame {
         report.heading("Frame 0");

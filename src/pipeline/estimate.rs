@@ -143,6 +143,11 @@ impl Perceiver {
         Ok(self.t_world_base * t_base_ir * self.rig.t_ir_rgb)
     }
 
+    /// `T_world_ir` (the depth camera) from the published joint state, as [`Perceiver::t_world_rgb`].
+    pub fn t_world_ir(&self, joints: &JointState) -> anyhow::Result<Isometry3<f64>> {
+        Ok(self.t_world_rgb(joints)? * self.rig.t_ir_rgb.inverse())
+    }
+
     /// The frame's labelled cloud in the RGB camera frame.
     pub fn frame_cloud(&self, frame: &Frame, labels: &GrayImage) -> anyhow::Result<PointCloud> {
         self.projector

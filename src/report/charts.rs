@@ -4,7 +4,12 @@ use plotters::prelude::*;
 
 /// A histogram of `values` (e.g. translation errors in mm) with `bins` bins, as an SVG document.
 /// Several named series are drawn side by side in different colours (e.g. SegICP vs SegICP-DSR).
-pub fn histogram_svg(title: &str, x_label: &str, series: &[(&str, &[f64])], bins: usize) -> anyhow::Result<String> {
+pub fn histogram_svg(
+    title: &str,
+    x_label: &str,
+    series: &[(&str, &[f64])],
+    bins: usize,
+) -> anyhow::Result<String> {
     let bins = bins.max(1);
     let all = series.iter().flat_map(|(_, v)| v.iter().copied()).filter(|v| v.is_finite());
     let max = all.fold(0.0f64, f64::max).max(1e-9);
