@@ -10,6 +10,8 @@ pub mod diffik;
 pub mod error;
 pub mod ik;
 pub mod kinematics;
+pub mod tasks;
 pub mod trajectory;
+pub mod validate;
 
 pub use error::PlanningError;

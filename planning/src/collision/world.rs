@@ -66,7 +66,7 @@ pub struct PairDistance {
 }
 
 /// Robot bodies and obstacles in the chain base frame.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct CollisionWorld {
     /// The robot's bodies and self pairs.
     pub robot: RobotCollisionModel,
@@ -168,6 +168,22 @@ impl CollisionWorld {
             }
         }
         count
+    }
+
+    /// Attaches a held object to the chain's tip: `t_tip_object` is its pose in the tip frame (the tip of
+    /// `chain`, e.g. the TCP). Self pairs are re-selected; returns the new body's index.
+    pub fn attach_to_tip(
+        &mut self,
+        chain: &SerialChain,
+        name: &str,
+        t_tip_object: &Isometry3<f64>,
+        shape: SharedShape,
+    ) -> usize {
+        let k = chain.dof() - 1;
+        let body =
+            super::robot::RobotBody::new(name, BodyFrame::Chain(k), chain.t_last_tip * t_tip_object, shape);
+        self.robot.add_body(chain, body);
+        self.robot.bodies.len() - 1
     }
 
     /// Forgets all allowed contacts.

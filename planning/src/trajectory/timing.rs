@@ -85,8 +85,8 @@ pub fn min_duration(spline: &JointSpline, limits: &MotionLimits, min_duration: f
     (1.02 * rv.max(ra.sqrt()).max(rj.cbrt())).max(min_duration)
 }
 
-/// Samples `spline` every `dt` seconds (plus the final instant) over the shortest duration allowed by
-/// `limits`, with analytic velocities.
+/// Samples `spline` every `dt` seconds over the shortest whole number of periods allowed by `limits`, with
+/// analytic velocities.
 pub fn time_parametrise(
     spline: &JointSpline,
     limits: &MotionLimits,
@@ -94,7 +94,8 @@ pub fn time_parametrise(
     joint_names: &[String],
 ) -> JointTrajectory {
     let n = spline.dof();
-    let duration = min_duration(spline, limits, dt);
+    // A whole number of periods: a short last interval would make finite-difference checks blow up.
+    let duration = (min_duration(spline, limits, dt) / dt - 1e-9).ceil().max(1.0) * dt;
     let (mut q, mut d1, mut d2, mut d3) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut traj = JointTrajectory::new(joint_names.to_vec());
     let steps = (duration / dt).ceil() as usize;
