@@ -32,6 +32,8 @@ enum Command {
     Segment(commands::segment::SegmentArgs),
     /// SegICP single-frame pose estimation over a frame directory: pose, error vs truth, time per frame.
     Estimate(commands::estimate::EstimateArgs),
+    /// Calibrate the Kinect's IR and RGB cameras (intrinsics, distortion, head mounting) from a target on the arm.
+    Calibrate(commands::calibrate::CalibrateArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -47,5 +49,6 @@ fn main() -> anyhow::Result<()> {
         Command::Dataset(args) => commands::dataset::run(&args),
         Command::Segment(args) => commands::segment::run(&args),
         Command::Estimate(args) => commands::estimate::run(&args),
+        Command::Calibrate(args) => commands::calibrate::run(&args),
     }
 }

@@ -1,6 +1,7 @@
 //! The `dsr` subcommands, one module each.
 
 pub mod bench;
+pub mod calibrate;
 pub mod dataset;
 pub mod demo;
 pub mod estimate;

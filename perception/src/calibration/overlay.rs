@@ -52,35 +52,54 @@ fn draw_cross(img: &mut RgbImage, p: Point2<f64>, r: f64, c: Rgb<u8>) {
 pub fn draw_overlay(input: &OverlayInput<'_>) -> Result<RgbImage, CalibrationError> {
     let mut img = input.image.clone();
     let t_camera_root = input.t_root_camera.inverse();
-    let project = |p_root: &Point3<f64>| input.camera.project(&(t_camera_root * p_root));
+    let k = input.camera.intrinsics;
+    // The distortion polynomial is only meaningful near the image; farther out it folds back, so points
+    // whose undistorted projection is well outside the frame are not drawn.
+    let (xmax, ymax) = (0.75 * k.width as f64 / k.fx, 0.75 * k.height as f64 / k.fy);
+    let project = |p_root: &Point3<f64>| {
+        let pc = t_camera_root * p_root;
+        if pc.z <= 0.05 || (pc.x / pc.z).abs() > xmax || (pc.y / pc.z).abs() > ymax {
+            return None;
+        }
+        input.camera.project(&pc)
+    };
+    // A 3-D segment as a polyline of its visible projected samples.
+    let segment = |img: &mut RgbImage, a: &Point3<f64>, b: &Point3<f64>, c: Rgb<u8>| {
+        let mut prev: Option<Point2<f64>> = None;
+        for i in 0..=40 {
+            let p = Point3::from(a.coords + (b.coords - a.coords) * (i as f64 / 40.0));
+            let px = project(&p);
+            if let (Some(u), Some(v)) = (prev, px) {
+                draw_line(img, u, v, c);
+            }
+            prev = px;
+        }
+    };
     let poses = input.tree.link_poses(input.q);
     let mut chain = vec![names::ARM_BASE.to_string()];
     chain.extend((1..=7).map(|i| format!("iiwa_link_{i}")));
     chain.push(names::FLANGE.into());
-    let mut prev: Option<Point2<f64>> = None;
+    let blue = Rgb([40, 90, 255]);
+    let mut prev: Option<Point3<f64>> = None;
     for name in &chain {
         let Some(id) = input.tree.link_id(name) else { continue };
         let p = Point3::from(poses[id.0].translation.vector);
-        let px = project(&p);
-        if let (Some(a), Some(b)) = (prev, px) {
-            draw_line(&mut img, a, b, Rgb([40, 90, 255]));
+        if let Some(a) = prev {
+            segment(&mut img, &a, &p, blue);
         }
-        if let Some(b) = px {
-            draw_cross(&mut img, b, 3.0, Rgb([40, 90, 255]));
+        if let Some(b) = project(&p) {
+            draw_cross(&mut img, b, 3.0, blue);
         }
-        prev = px;
+        prev = Some(p);
     }
     let flange = input
         .tree
         .link_id_or_err(names::FLANGE)
         .map_err(|e| CalibrationError::NotEnoughData(e.to_string()))?;
     let t_root_target = poses[flange.0] * input.t_flange_target;
-    let outline: Vec<Option<Point2<f64>>> =
-        input.target.plate_outline().iter().map(|p| project(&(t_root_target * p))).collect();
+    let outline: Vec<Point3<f64>> = input.target.plate_outline().iter().map(|p| t_root_target * p).collect();
     for i in 0..4 {
-        if let (Some(a), Some(b)) = (outline[i], outline[(i + 1) % 4]) {
-            draw_line(&mut img, a, b, Rgb([255, 220, 0]));
-        }
+        segment(&mut img, &outline[i], &outline[(i + 1) % 4], Rgb([255, 220, 0]));
     }
     for p in input.target.corners() {
         if let Some(px) = project(&(t_root_target * p)) {

@@ -73,6 +73,28 @@ pub struct CalibrationData {
     pub skipped_images: usize,
 }
 
+impl CalibrationData {
+    /// A copy with seeded Gaussian noise of `sigma_px` per axis added to every corner (for studies of
+    /// the fit at a given corner noise; Box-Muller on ChaCha8).
+    pub fn with_corner_noise(&self, sigma_px: f64, seed: u64) -> CalibrationData {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut out = self.clone();
+        if sigma_px <= 0.0 {
+            return out;
+        }
+        for v in &mut out.views {
+            for c in &mut v.corners {
+                let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
+                let u2: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                let r = sigma_px * (-2.0 * u1.ln()).sqrt();
+                c.px += Vector2::new(r * u2.cos(), r * u2.sin());
+            }
+        }
+        out
+    }
+}
+
 /// The unknowns: both cameras' intrinsics and distortion, their mountings and the target mounting.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationParams {
