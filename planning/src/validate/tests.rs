@@ -37,9 +37,7 @@ fn valid_trajectories_pass_in_json_and_csv() {
     let r = v.validate(&t);
     assert!(r.passed(), "{r}");
     assert!(r.summary.max_velocity_ratio > 0.1 && r.summary.max_velocity_ratio < 1.0);
-    for text in [io::to_json_string(&t)] {
-        assert!(v.validate(&io::from_json_str(&text, "t.json").unwrap()).passed());
-    }
+    assert!(v.validate(&io::from_json_str(&io::to_json_string(&t), "t.json").unwrap()).passed());
     assert!(v.validate(&io::from_csv_str(&io::to_csv_string(&t), "t.csv").unwrap()).passed());
     // Columns in another order are matched by name.
     let mut shuffled = t.clone();
