@@ -175,6 +175,7 @@ fn record(
         failure: est.t_world_object.as_ref().err().cloned(),
         success: error.map(|e| e.success()).unwrap_or(false),
         error,
+        metric: est.estimate.as_ref().map(|e| e.metric),
         crop_points: est.crop_points,
         ms: est.ms,
         version: env!("CARGO_PKG_VERSION").into(),
@@ -203,7 +204,8 @@ fn depth_preview(frame: &Frame) -> image::DynamicImage {
 
 /// RGB with the label image blended over it (one colour per class).
 fn label_overlay(frame: &Frame, labels: &image::GrayImage) -> image::DynamicImage {
-    const COLORS: [[u8; 3]; 6] = [[0, 0, 0], [230, 60, 40], [40, 200, 60], [50, 90, 230], [240, 200, 30], [200, 60, 200]];
+    const COLORS: [[u8; 3]; 6] =
+        [[0, 0, 0], [230, 60, 40], [40, 200, 60], [50, 90, 230], [240, 200, 30], [200, 60, 200]];
     let img = image::RgbImage::from_fn(frame.rgb.width(), frame.rgb.height(), |u, v| {
         let p = frame.rgb.get_pixel(u, v).0;
         let l = labels.get_pixel(u, v)[0] as usize;
@@ -225,7 +227,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
     let mut session = SimSession::new(&scene, args.seed, true)?;
     let (rig, calibration) = match args.calibration {
         CalibrationArg::Nominal => (Kinect1Rig::nominal(), CalibrationSource::Nominal),
-        CalibrationArg::Oracle => (session.kinect.rig.clone(), CalibrationSource::Oracle),
+        CalibrationArg::Oracle => (session.kinect.rig, CalibrationSource::Oracle),
     };
     tracing::info!(scene = %scene.name, frames = args.frames, seed = args.seed, ?calibration, "demo: building object models");
     let perceiver = Perceiver::new(rig, calibration, LabelSource::Oracle, session.inst.robot.t_world_base)?;
@@ -255,7 +257,15 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         for (k, est) in estimates.iter().enumerate() {
             previous[k] = est.t_world_object.as_ref().ok().copied();
             let t_true = truth_pose(&truth, &est.object);
-            records.push(record(args, &scene.name, i as u64, Method::SegIcp, &perceiver, est, t_true.as_ref()));
+            records.push(record(
+                args,
+                &scene.name,
+                i as u64,
+                Method::SegIcp,
+                &perceiver,
+                est,
+                t_true.as_ref(),
+            ));
         }
 
         // SegICP-DSR: fuse the frame, then register on the map fused so far.
@@ -280,7 +290,15 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         for (k, est) in perceiver.fused(&map_cloud, &previous_dsr).iter().enumerate() {
             previous_dsr[k] = est.t_world_object.as_ref().ok().copied();
             let t_true = truth_pose(&truth, &est.object);
-            records.push(record(args, &scene.name, i as u64, Method::SegIcpDsr, &perceiver, est, t_true.as_ref()));
+            records.push(record(
+                args,
+                &scene.name,
+                i as u64,
+                Method::SegIcpDsr,
+                &perceiver,
+                est,
+                t_true.as_ref(),
+            ));
         }
         if first_frame.is_none() {
             first_frame = Some((frame, truth));
@@ -355,7 +373,8 @@ pub fn summarize(records: &[PoseRecordLine]) -> Vec<SummaryRow> {
     groups
         .into_iter()
         .map(|((object, method), rs)| {
-            let ok: Vec<&PoseError> = rs.iter().filter(|r| r.success).filter_map(|r| r.error.as_ref()).collect();
+            let ok: Vec<&PoseError> =
+                rs.iter().filter(|r| r.success).filter_map(|r| r.error.as_ref()).collect();
             let (tm, ts) = mean_std(&ok.iter().map(|e| e.translation_mm).collect::<Vec<_>>());
             let (rm, rsd) = mean_std(&ok.iter().map(|e| e.rotation_deg).collect::<Vec<_>>());
             let (msm, _) = mean_std(&rs.iter().map(|r| r.ms).collect::<Vec<_>>());

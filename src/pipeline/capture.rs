@@ -39,7 +39,11 @@ impl SimSession {
         let inst = scene.instantiate(seed).with_context(|| format!("instantiating scene {}", scene.name))?;
         let sys = system();
         let arm_q = ARM_Q_PARKED;
-        let q0 = SystemModel::compose_q([inst.robot.head_pan, inst.robot.head_tilt], &arm_q, LOOK_GRIPPER_OPENING_M);
+        let q0 = SystemModel::compose_q(
+            [inst.robot.head_pan, inst.robot.head_tilt],
+            &arm_q,
+            LOOK_GRIPPER_OPENING_M,
+        );
         let render = RenderScene::from_instance(&inst, &sys, &q0);
         let rig = Kinect1Rig::nominal().perturbed(seed);
         let params = if noise { NoiseParams::default() } else { NoiseParams::ideal() };

@@ -11,12 +11,12 @@ use anyhow::Context;
 use image::GrayImage;
 use nalgebra::Isometry3;
 use perception::candidates::CandidateParams;
-use perception::cloud::{crop_label, DepthParams, DepthProjector, PointCloud, Viewpoint};
+use perception::cloud::{crop_label, DepthParams, DepthProjector, PointCloud};
 use perception::registration::{ObjectModel, PoseEstimate, SegIcp, SegIcpParams, Symmetry};
 use robots::models::system;
 use robots::sensor::{Frame, JointState};
 use robots::{Kinect1Rig, SystemModel};
-use scenes::{ObjectClass, ObjectKind};
+use scenes::ObjectKind;
 use serde::{Deserialize, Serialize};
 
 /// Where the label images come from.
@@ -74,8 +74,6 @@ pub fn tracked_objects() -> Vec<(&'static str, ObjectKind, Symmetry)> {
 pub struct ObjectEstimate {
     /// Object name.
     pub object: String,
-    /// Class.
-    pub class: ObjectClass,
     /// `T_world_object` estimated, or why there is none.
     pub t_world_object: Result<Isometry3<f64>, String>,
     /// The estimator's own output (cloud frame, metric, diagnostics), when it ran.
@@ -179,7 +177,11 @@ impl Perceiver {
     }
 
     /// SegICP on a world-frame labelled cloud (the fused map), seen from `viewpoint` (world frame).
-    pub fn fused(&self, cloud_world: &PointCloud, previous: &[Option<Isometry3<f64>>]) -> Vec<ObjectEstimate> {
+    pub fn fused(
+        &self,
+        cloud_world: &PointCloud,
+        previous: &[Option<Isometry3<f64>>],
+    ) -> Vec<ObjectEstimate> {
         self.models
             .iter()
             .enumerate()
@@ -209,7 +211,6 @@ impl Perceiver {
         match result {
             Ok(est) => ObjectEstimate {
                 object: model.name.clone(),
-                class: model.class,
                 t_world_object: Ok(t_world_cloud * est.t_cloud_object),
                 estimate: Some(est),
                 crop_points,
@@ -217,20 +218,11 @@ impl Perceiver {
             },
             Err(e) => ObjectEstimate {
                 object: model.name.clone(),
-                class: model.class,
                 t_world_object: Err(e.to_string()),
                 estimate: None,
                 crop_points,
                 ms,
             },
         }
-    }
-}
-
-/// A world-frame viewpoint for a fused cloud seen from a camera at `t_world_camera` (optical frame).
-pub fn world_viewpoint(t_world_camera: &Isometry3<f64>) -> Viewpoint {
-    Viewpoint {
-        origin: t_world_camera * nalgebra::Point3::origin(),
-        up: nalgebra::Unit::new_normalize(t_world_camera * -nalgebra::Vector3::y()),
     }
 }

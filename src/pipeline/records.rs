@@ -5,6 +5,7 @@ use std::path::Path;
 
 use anyhow::Context;
 use perception::registration::PoseError;
+use perception::registration::SelectionMetric;
 use robots::sensor::PoseRecord;
 use serde::{Deserialize, Serialize};
 
@@ -37,6 +38,8 @@ pub struct PoseRecordLine {
     pub error: Option<PoseError>,
     /// The paper's success test (< 50 mm and < 15°).
     pub success: bool,
+    /// The estimator's model-to-scene agreement at the chosen pose (what it selected by; no truth involved).
+    pub metric: Option<SelectionMetric>,
     /// Points in the crop.
     pub crop_points: usize,
     /// Registration wall time, ms (crop + candidates + ICP + selection).
@@ -59,16 +62,6 @@ pub fn write_jsonl<T: Serialize>(path: &Path, records: &[T]) -> anyhow::Result<(
     }
     f.flush()?;
     Ok(())
-}
-
-/// Reads records written by [`write_jsonl`]; errors name the file and line.
-pub fn read_jsonl<T: for<'de> Deserialize<'de>>(path: &Path) -> anyhow::Result<Vec<T>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| serde_json::from_str(l).with_context(|| format!("{}:{}: bad record", path.display(), i + 1)))
-        .collect()
 }
 
 /// Mean and standard deviation (population); (NaN, NaN) when empty.

@@ -1,0 +1,64 @@
+//! End to end: `dsr demo` on the default scene estimates the task objects with both methods and writes a report.
+//!
+//! With oracle labels and the oracle calibration (both reported as such) the engine must be found to within a
+//! few millimetres in every frame: a regression anywhere in rendering, depth registration, fusion or
+//! registration breaks this.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dsr-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn demo(out: &PathBuf, extra: &[&str]) -> serde_json::Value {
+    let o = Command::new(env!("CARGO_BIN_EXE_dsr"))
+        .args(["demo", "--frames", "6", "--seed", "2", "--json", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("dsr runs");
+    assert!(o.status.success(), "dsr demo failed: {}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("one JSON object on stdout")
+}
+
+fn row<'a>(summary: &'a serde_json::Value, object: &str, method: &str) -> &'a serde_json::Value {
+    summary["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["object"] == object && r["method"] == method)
+        .unwrap_or_else(|| panic!("no row for {object} / {method}: {summary}"))
+}
+
+#[test]
+fn demo_estimates_the_engine_with_both_methods_and_writes_the_report() {
+    let out = temp_dir("demo");
+    let s = demo(&out, &[]);
+    assert_eq!(s["labels"], "oracle");
+    assert_eq!(s["calibration"], "oracle");
+    let single = row(&s, "engine", "SegICP");
+    assert_eq!(single["success_percent"].as_f64().unwrap(), 100.0, "{single}");
+    assert!(single["translation_mm_mean"].as_f64().unwrap() < 3.0, "{single}");
+    let fused = row(&s, "engine", "SegICP-DSR");
+    // The map needs a frame or two before the engine's surfels are confident.
+    assert!(fused["success_percent"].as_f64().unwrap() >= 60.0, "{fused}");
+    assert!(fused["last_translation_mm"].as_f64().unwrap() < 3.0, "{fused}");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("data:image/png;base64,") && html.contains("<svg"));
+    let lines = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), 6 * 3 * 2, "frames x objects x methods");
+}
+
+#[test]
+fn demo_rejects_zero_frames_with_a_clear_error() {
+    let o = Command::new(env!("CARGO_BIN_EXE_dsr"))
+        .args(["demo", "--frames", "0", "--out"])
+        .arg(temp_dir("demo0"))
+        .output()
+        .expect("dsr runs");
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--frames"));
+}
