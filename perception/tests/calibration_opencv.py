@@ -5,7 +5,8 @@ intrinsics and, per view, the target-frame object points and the detected image 
 included). OpenCV fits intrinsics only (plus one free board pose per view), model k1 k2 p1 p2
 (CALIB_FIX_K3), once without an initial guess and once from the nominal intrinsics.
 
-Run: ~/.cache/segicp-peers/.venv/bin/python perception/tests/calibration_opencv.py corners.json
+Run: <peer venv>/bin/python perception/tests/calibration_opencv.py corners.json (the peer venv is
+../shared/peers/.venv here; needs opencv-contrib-python and numpy)
 """
 import json
 import sys
