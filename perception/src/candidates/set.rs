@@ -12,8 +12,11 @@ use serde::{Deserialize, Serialize};
 /// How candidates are rendered.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CandidateParams {
-    /// Azimuth step, degrees; views at 0, step, 2·step, .. < 360.
+    /// Azimuth step, degrees; views at 0, step, 2·step, .. < `azimuth_range_deg`.
     pub azimuth_step_deg: f64,
+    /// Azimuths covered, degrees: 360 in general; 360/n for an object with n-fold symmetry about its up axis,
+    /// and one view per elevation (any value <= the step) for an axially symmetric one.
+    pub azimuth_range_deg: f64,
     /// Elevations above the object's horizontal plane, degrees (keep within ±85).
     pub elevations_deg: Vec<f64>,
     /// Rolls about the optical axis, degrees (0 = object up appears up).
@@ -38,6 +41,7 @@ impl Default for CandidateParams {
     fn default() -> Self {
         Self {
             azimuth_step_deg: 30.0,
+            azimuth_range_deg: 360.0,
             elevations_deg: vec![25.0, 50.0],
             rolls_deg: vec![0.0],
             distance_m: 1.0,
@@ -53,7 +57,8 @@ impl Default for CandidateParams {
 impl CandidateParams {
     /// The views of the grid, in a fixed order (elevation, then azimuth, then roll).
     pub fn views(&self) -> Vec<ViewDirection> {
-        let n_az = (360.0 / self.azimuth_step_deg).round().max(1.0) as usize;
+        let n_az =
+            ((self.azimuth_range_deg.min(360.0) / self.azimuth_step_deg) - 1e-9).ceil().max(1.0) as usize;
         let mut out = Vec::new();
         for &el in &self.elevations_deg {
             for a in 0..n_az {

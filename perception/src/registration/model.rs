@@ -62,7 +62,7 @@ pub struct ObjectModel {
 
 impl ObjectModel {
     /// Validates `mesh` (object frame, metres, +z up when the object stands on a table) and renders its
-    /// candidates. Bad meshes (no faces, non-finite vertices, bad indices) give an error naming the object.
+    /// candidates (skipping views that a symmetry about the up axis makes redundant). Bad meshes (no faces, non-finite vertices, bad indices) give an error naming the object.
     pub fn new(
         name: &str,
         class: ObjectClass,
@@ -72,7 +72,21 @@ impl ObjectModel {
     ) -> Result<Self, RegistrationError> {
         let err = |source| RegistrationError::Model { object: name.to_string(), source };
         let mesh = PreparedMesh::new(name, mesh).map_err(err)?;
-        let candidates = CandidateSet::build(&mesh, params).map_err(err)?;
+        // Views that differ by a symmetry rotation about the up axis render the same surface: skip them.
+        let mut params = params.clone();
+        let about_up = |axis: &Unit<Vector3<f64>>, point: &Point3<f64>| {
+            axis.z.abs() > 1.0 - 1e-9 && (point.x - mesh.centre().x).hypot(point.y - mesh.centre().y) < 1e-4
+        };
+        match symmetry {
+            Symmetry::Axial { axis, point } if about_up(&axis, &point) => {
+                params.azimuth_range_deg = params.azimuth_range_deg.min(params.azimuth_step_deg);
+            }
+            Symmetry::Discrete { axis, point, order } if order > 1 && about_up(&axis, &point) => {
+                params.azimuth_range_deg = params.azimuth_range_deg.min(360.0 / order as f64);
+            }
+            _ => {}
+        }
+        let candidates = CandidateSet::build(&mesh, &params).map_err(err)?;
         Ok(Self { name: name.to_string(), class, symmetry, mesh, candidates })
     }
 
