@@ -26,6 +26,8 @@ enum Command {
     Render(commands::render::RenderArgs),
     /// Benchmarks.
     Bench(commands::bench::BenchArgs),
+    /// Check a joint trajectory (limits, collisions, singularity, gravity torque) against a scene.
+    Validate(commands::validate::ValidateArgs),
     /// Render a segmentation dataset of randomised oil-change scenes (train / held-out).
     Dataset(commands::dataset::DatasetArgs),
     /// Segment a frame directory with the CNN (or the oracle): label PNGs, overlays, IoU.
@@ -46,6 +48,7 @@ fn main() -> anyhow::Result<()> {
         Command::Demo(args) => commands::demo::run(&args),
         Command::Render(args) => commands::render::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
+        Command::Validate(args) => commands::validate::run(&args),
         Command::Dataset(args) => commands::dataset::run(&args),
         Command::Segment(args) => commands::segment::run(&args),
         Command::Estimate(args) => commands::estimate::run(&args),

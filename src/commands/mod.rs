@@ -7,3 +7,4 @@ pub mod demo;
 pub mod estimate;
 pub mod render;
 pub mod segment;
+pub mod validate;

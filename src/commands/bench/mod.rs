@@ -1,5 +1,6 @@
 //! `dsr bench ...`: benchmarks, one module per subject.
 
+pub mod ik;
 pub mod render;
 
 use clap::{Args, Subcommand};
@@ -15,11 +16,14 @@ pub struct BenchArgs {
 enum BenchWhat {
     /// Renderer and Kinect simulator throughput (comparable with Open3D's RaycastingScene).
     Render(render::RenderBenchArgs),
+    /// Differential IK step and full pose IK (comparable with Drake's DoDifferentialInverseKinematics).
+    Ik(ik::IkBenchArgs),
 }
 
 /// Runs `dsr bench`.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     match &args.what {
         BenchWhat::Render(a) => render::run(a),
+        BenchWhat::Ik(a) => ik::run(a),
     }
 }
