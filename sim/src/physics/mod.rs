@@ -3,6 +3,7 @@
 //!
 //! nalgebra f64 is used throughout; rapier's glam types appear only in [`convert`] and inside [`world`].
 
+pub mod bench;
 pub mod convert;
 pub mod decompose;
 pub mod error;

@@ -12,6 +12,10 @@ pub struct PhysicsParams {
     pub gravity_z: f64,
     /// Solver substeps per step.
     pub solver_iterations: usize,
+    /// One Coulomb friction cone per contact point (otherwise rapier's cheaper one-per-manifold + twist).
+    pub coulomb_friction: bool,
+    /// Let rapier reuse contact manifolds between steps while bodies barely move (faster; anchors go stale).
+    pub contact_recycling: bool,
     /// Projected Gauss-Seidel sweeps per substep.
     pub pgs_iterations: usize,
     /// Penetration the solver leaves uncorrected (m); small so millimetre clearances stay real.
@@ -51,6 +55,8 @@ impl Default for PhysicsParams {
             gravity_z: -9.81,
             solver_iterations: 4,
             pgs_iterations: 4,
+            coulomb_friction: true,
+            contact_recycling: false,
             allowed_penetration_m: 1e-4,
             contact_prediction_m: 1e-3,
             contact_hz: 1000.0,

@@ -62,3 +62,30 @@ pub fn system_world(
         floor: true,
     })
 }
+
+/// The physics world of a scene instance: the system robot at the instance's placement (head welded at its
+/// pan/tilt, arm at its `arm_q` or `default_arm_q`, gripper open), every placed object with the scene's mass,
+/// friction and restitution and the convex pieces of its kind.
+pub fn world_from_scene(
+    system: &SystemModel,
+    instance: &scenes::SceneInstance,
+    default_arm_q: &[f64; 7],
+) -> Result<WorldSpec, PhysicsError> {
+    let placement = &instance.robot;
+    let arm_q = placement.arm_q.unwrap_or(*default_arm_q);
+    let objects = instance
+        .objects
+        .iter()
+        .map(|o| ObjectSpec {
+            name: o.name.clone(),
+            class: o.class,
+            t_world_object: o.t_world_object,
+            mass_kg: o.mass_kg,
+            friction: o.friction,
+            restitution: o.restitution,
+            is_static: o.is_static,
+            pieces: pieces_for(&o.kind),
+        })
+        .collect();
+    system_world(system, placement.t_world_base, [placement.head_pan, placement.head_tilt], &arm_q, objects)
+}

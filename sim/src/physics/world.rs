@@ -196,9 +196,13 @@ impl PhysicsWorld {
             ip.normalized_max_corrective_velocity = 0.2;
             ip.min_ccd_dt = params.dt / 100.0;
             // One Coulomb cone per contact point: the grasp depends on the friction at each pad contact.
-            ip.friction_model = rapier3d_f64::dynamics::FrictionModel::Coulomb;
+            ip.friction_model = if params.coulomb_friction {
+                rapier3d_f64::dynamics::FrictionModel::Coulomb
+            } else {
+                rapier3d_f64::dynamics::FrictionModel::Simplified
+            };
             // Fresh manifolds every step: recycled ones keep stale anchors and let a grasp creep.
-            ip.contact_recycling = false;
+            ip.contact_recycling = params.contact_recycling;
             ip.contact_softness = SpringCoefficients::new(params.contact_hz, params.contact_damping_ratio);
             ip.static_contact_softness =
                 SpringCoefficients::new(2.0 * params.contact_hz, params.contact_damping_ratio);

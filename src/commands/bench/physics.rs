@@ -1,0 +1,52 @@
+//! `dsr bench physics`: simulated seconds per wall second of the full arm + gripper + engine scene at 1 kHz
+//! (the oil-change scene, arm swaying), rapier3d-f64.
+
+use anyhow::Context;
+use clap::Args;
+use sim::physics::setup::world_from_scene;
+use sim::physics::{bench, PhysicsParams, PhysicsWorld};
+
+/// Arguments of `dsr bench physics`.
+#[derive(Debug, Args)]
+pub struct PhysicsBenchArgs {
+    /// Scene name or file.
+    #[arg(long, default_value = "oil_change")]
+    pub scene: String,
+    /// Scene seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Steps per timed run.
+    #[arg(long, default_value_t = 2000)]
+    pub steps: u64,
+    /// Timed runs (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Print JSON instead of a line of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs the benchmark.
+pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
+    let system = robots::models::system();
+    let scene = scenes::Scene::resolve(&args.scene).with_context(|| format!("scene '{}'", args.scene))?;
+    let instance = scene.instantiate(args.seed)?;
+    let spec = world_from_scene(&system, &instance, &[0.0, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0])?;
+    let mut world = PhysicsWorld::new(&spec, PhysicsParams::default())?;
+    let report = bench::measure(&mut world, args.steps, args.repeats)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "{}: {:.1} us/step, {:.0} steps/s, {:.1}x real time at {} Hz ({} bodies, {} contact pairs)",
+            report.engine,
+            report.us_per_step,
+            report.steps_per_s,
+            report.realtime_factor,
+            (1.0 / report.dt_s).round(),
+            report.bodies,
+            report.contact_pairs
+        );
+    }
+    Ok(())
+}
