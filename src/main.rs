@@ -34,6 +34,8 @@ enum Command {
     Segment(commands::segment::SegmentArgs),
     /// SegICP single-frame pose estimation over a frame directory: pose, error vs truth, time per frame.
     Estimate(commands::estimate::EstimateArgs),
+    /// Dense semantic fusion of a frame sequence into a labelled surfel cloud (PLY), TUM trajectory, ATE.
+    Fuse(commands::fuse::FuseArgs),
     /// Calibrate the Kinect's IR and RGB cameras (intrinsics, distortion, head mounting) from a target on the arm.
     Calibrate(commands::calibrate::CalibrateArgs),
 }
@@ -52,6 +54,7 @@ fn main() -> anyhow::Result<()> {
         Command::Dataset(args) => commands::dataset::run(&args),
         Command::Segment(args) => commands::segment::run(&args),
         Command::Estimate(args) => commands::estimate::run(&args),
+        Command::Fuse(args) => commands::fuse::run(&args),
         Command::Calibrate(args) => commands::calibrate::run(&args),
     }
 }

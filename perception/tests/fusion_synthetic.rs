@@ -7,7 +7,6 @@ use perception::fusion::synthetic::{head_sweep, look_at, SyntheticScene};
 use perception::fusion::{FrameInput, Fusion, FusionError, FusionParams, SensorSetup, TrackingMode};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use robots::camera::CameraModel;
 use robots::sensor::DepthImage;
 use robots::Kinect1Rig;
 
@@ -118,100 +117,150 @@ fn tracks_and_fuses_a_tabletop_sweep() {
 }
 
 #[test]
-#[ignore]
-fn debug_sweep() {
+fn label_histograms_resist_ten_percent_random_flips() {
     let rig = half_rig();
-    let scene =
-        SyntheticScene::tabletop(std::env::var("OBJ").ok().and_then(|s| s.parse().ok()).unwrap_or(10), 5);
-    let poses = head_sweep(40, Point3::new(0.05, 0.1, 1.45), 0.25);
-    let noise: f64 = std::env::var("NOISE").ok().and_then(|s| s.parse().ok()).unwrap_or(1.42e-3);
-    let frames = render(&scene, &rig, &poses, noise, 11);
+    let scene = SyntheticScene::tabletop(10, 5);
+    let poses = head_sweep(30, Point3::new(0.05, 0.1, 1.45), 0.25);
+    let frames = render(&scene, &rig, &poses, 1.42e-3, 21);
+    let r = run(&frames, &rig, FusionParams::default(), 0.10, 3);
+    let s = score_surface(r.fusion.map().surfels(), 10.0, |p| scene.nearest_surface(p));
+    println!("10% flips: ATE {:.2} mm, {s:?}", r.ate_mm);
+    // Each frame's labels are 90% right; the fused ones must be far better.
+    assert!(s.label_accuracy >= 0.98, "{s:?}");
+    assert!(r.ate_mm < 5.0);
+}
+
+/// A flat table seen from above with flat, labelled mats on it (0.02 mm thick: invisible in 1 mm depth steps), the
+/// camera sliding sideways: point-to-plane ICP cannot see the slide, the label term can.
+#[test]
+fn label_term_beats_plain_icp_where_geometry_is_ambiguous() {
+    use perception::fusion::synthetic::{Primitive, Shape};
+    let rig = half_rig();
+    let mut primitives = vec![Primitive {
+        shape: Shape::Cuboid([2.0, 2.0, 0.02]),
+        pose: Isometry3::translation(0.75, 0.0, 0.70),
+        label: 0,
+        color: [200, 180, 140],
+        checker_m: 0.0,
+    }];
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for k in 0..14 {
+        let h = [rng.random_range(0.03..0.08), rng.random_range(0.03..0.08), 1e-5];
+        primitives.push(Primitive {
+            shape: Shape::Cuboid(h),
+            pose: Isometry3::new(
+                Vector3::new(rng.random_range(0.45..1.05), rng.random_range(-0.45..0.45), 0.72 + h[2]),
+                Vector3::new(0.0, 0.0, rng.random_range(-1.5..1.5)),
+            ),
+            label: 1 + (k % 4) as u8,
+            color: [200, 180, 140],
+            checker_m: 0.0,
+        });
+    }
+    let scene = SyntheticScene { primitives };
+    let poses: Vec<Isometry3<f64>> = (0..30)
+        .map(|k| {
+            let y = -0.08 + 0.005 * k as f64;
+            look_at(Point3::new(0.6, y, 1.55), Point3::new(0.75, y + 1e-4, 0.72))
+        })
+        .collect();
+    let frames = render(&scene, &rig, &poses, 1.42e-3, 31);
+    let icp = run(&frames, &rig, FusionParams { mode: TrackingMode::Icp, ..FusionParams::default() }, 0.0, 1);
+    let label =
+        run(&frames, &rig, FusionParams { mode: TrackingMode::IcpLabel, ..FusionParams::default() }, 0.0, 1);
+    println!("flat table: ATE icp {:.2} mm, icp+label {:.2} mm", icp.ate_mm, label.ate_mm);
+    assert!(label.ate_mm < 5.0, "icp+label ATE {} mm", label.ate_mm);
+    assert!(label.ate_mm * 3.0 < icp.ate_mm, "icp {} mm vs icp+label {} mm", icp.ate_mm, label.ate_mm);
+}
+
+#[test]
+fn kinematic_prior_carries_tracking_over_large_motions() {
+    use perception::fusion::InitMode;
+    let rig = half_rig();
+    let scene = SyntheticScene::tabletop(10, 8);
+    // 12 frames with 6 cm and ~3 degrees between them: beyond what constant-position tracking recovers.
+    let poses = head_sweep(12, Point3::new(0.05, 0.1, 1.45), 0.3);
+    let frames = render(&scene, &rig, &poses, 1.42e-3, 41);
+    // A prior with a constant hand-eye bias (2 cm, 1 degree): the relative motion is right, the pose is not.
+    let bias = Isometry3::new(Vector3::new(0.02, -0.01, 0.005), Vector3::new(0.0, 0.017, 0.0));
     let mut fusion = Fusion::new(
         &SensorSetup::kinect(&rig),
-        FusionParams {
-            mode: TrackingMode::Icp,
-            iterations: [std::env::var("IT").ok().and_then(|s| s.parse().ok()).unwrap_or(4), 5, 10],
-            ..FusionParams::default()
-        },
+        FusionParams { init: InitMode::PriorMotion, ..FusionParams::default() },
     )
     .unwrap();
     fusion.set_initial_pose(frames[0].truth);
     for (k, f) in frames.iter().enumerate() {
-        let r = fusion
+        let prior = f.truth * bias;
+        fusion
             .process(&FrameInput {
                 index: k as u64,
-                time_s: 0.0,
+                time_s: k as f64,
                 depth: &f.depth,
                 depth_scale_m: 0.001,
                 rgb: Some(&f.rgb),
                 labels: Some(&f.labels),
-                t_world_prior: None,
+                t_world_prior: Some(prior),
             })
             .unwrap();
-        let e = (r.t_world_camera.translation.vector - f.truth.translation.vector).norm() * 1e3;
-        let step = if k > 0 {
-            (frames[k].truth.translation.vector - frames[k - 1].truth.translation.vector).norm() * 1e3
-        } else {
-            0.0
-        };
-        println!(
-            "{k}: err {e:.2} mm (step {step:.1}) {:?} matched {} upd {} new {} rem {} n {} valid {}",
-            r.tracking, r.matched, r.updated, r.created, r.removed, r.surfels, r.valid_pixels
-        );
+    }
+    let est: Vec<Isometry3<f64>> = fusion.trajectory().iter().map(|t| t.1).collect();
+    let truth: Vec<Isometry3<f64>> = frames.iter().map(|f| f.truth).collect();
+    let with_prior = ate(&est, &truth, false).unwrap().rmse_m * 1e3;
+    let without = run(&frames, &rig, FusionParams::default(), 0.0, 1).ate_mm;
+    println!("large motion: ATE with kinematic prior {with_prior:.2} mm, without {without:.2} mm");
+    assert!(with_prior < 5.0, "{with_prior} mm");
+    assert!(without > 2.0 * with_prior);
+}
+
+#[test]
+fn same_input_same_map_and_trajectory() {
+    let rig = half_rig();
+    let scene = SyntheticScene::tabletop(6, 9);
+    let poses = head_sweep(8, Point3::new(0.05, 0.1, 1.45), 0.2);
+    let frames = render(&scene, &rig, &poses, 1.42e-3, 51);
+    let a = run(&frames, &rig, FusionParams::default(), 0.1, 7);
+    let b = run(&frames, &rig, FusionParams::default(), 0.1, 7);
+    assert_eq!(a.fusion.trajectory(), b.fusion.trajectory());
+    let (sa, sb) = (a.fusion.map().surfels(), b.fusion.map().surfels());
+    assert_eq!(sa.len(), sb.len());
+    // Parallel sums may associate differently between runs; the results must still agree to float noise.
+    for (x, y) in sa.iter().zip(sb) {
+        assert_eq!(x.label, y.label);
+        for k in 0..3 {
+            assert!((x.position[k] - y.position[k]).abs() < 1e-5);
+        }
     }
 }
 
 #[test]
-#[ignore]
-fn debug_pair() {
+fn bad_frames_give_clear_errors() {
     let rig = half_rig();
-    let scene = SyntheticScene::tabletop(10, 5);
-    let poses = head_sweep(40, Point3::new(0.05, 0.1, 1.45), 0.25);
-    let noise: f64 = std::env::var("NOISE").ok().and_then(|s| s.parse().ok()).unwrap_or(1.42e-3);
-    let mut frames = render(&scene, &rig, &poses, noise, 11);
-    let again = render(&scene, &rig, &poses[..1], noise, 99);
-    frames.extend(again);
-    for (a, b, init) in [(0usize, 40usize, true), (0, 1, true), (0, 1, false), (1, 0, true)] {
-        let mut fusion = Fusion::new(
-            &SensorSetup::kinect(&rig),
-            FusionParams {
-                mode: TrackingMode::Icp,
-                init: if init {
-                    perception::fusion::InitMode::PriorAbsolute
-                } else {
-                    perception::fusion::InitMode::Previous
-                },
-                icp_huber_m: std::env::var("HUBER").ok().and_then(|s| s.parse().ok()).unwrap_or(0.003),
-                iterations: [
-                    std::env::var("IT0").ok().and_then(|s| s.parse().ok()).unwrap_or(4),
-                    std::env::var("IT1").ok().and_then(|s| s.parse().ok()).unwrap_or(5),
-                    std::env::var("IT2").ok().and_then(|s| s.parse().ok()).unwrap_or(10),
-                ],
-                ..FusionParams::default()
-            },
-        )
-        .unwrap();
-        fusion.set_initial_pose(frames[a].truth);
-        for k in [a, b] {
-            let f = &frames[k];
-            let r = fusion
-                .process(&FrameInput {
-                    index: k as u64,
-                    time_s: 0.0,
-                    depth: &f.depth,
-                    depth_scale_m: 0.001,
-                    rgb: None,
-                    labels: None,
-                    t_world_prior: Some(f.truth),
-                })
-                .unwrap();
-            let d = f.truth.inverse() * r.t_world_camera;
-            println!(
-                "{a}->{b} init {init}: frame {k} err t {:.3} mm, r {:.4} deg {:?}",
-                d.translation.vector.norm() * 1e3,
-                d.rotation.angle().to_degrees(),
-                r.tracking.map(|t| (t.icp_rmse_m, t.icp_correspondences))
-            );
-        }
-    }
+    let mut fusion = Fusion::new(&SensorSetup::kinect(&rig), FusionParams::default()).unwrap();
+    let input = |depth| FrameInput {
+        index: 3,
+        time_s: 0.0,
+        depth,
+        depth_scale_m: 0.001,
+        rgb: None,
+        labels: None,
+        t_world_prior: None,
+    };
+    let empty = DepthImage::new(0, 0);
+    assert!(matches!(fusion.process(&input(&empty)), Err(FusionError::EmptyFrame)));
+    let invalid = DepthImage::new(320, 240);
+    let e = fusion.process(&input(&invalid)).unwrap_err();
+    assert!(matches!(e, FusionError::NoValidDepth { index: 3, .. }), "{e}");
+    let saturated = DepthImage::from_pixel(320, 240, image::Luma([u16::MAX]));
+    assert!(matches!(fusion.process(&input(&saturated)), Err(FusionError::NoValidDepth { .. })));
+    let wrong = DepthImage::from_pixel(640, 480, image::Luma([1000]));
+    let e = fusion.process(&input(&wrong)).unwrap_err().to_string();
+    assert!(e.contains("depth image is 640x480") && e.contains("320x240"), "{e}");
+    let ok = DepthImage::from_pixel(320, 240, image::Luma([1000]));
+    let labels = image::GrayImage::new(640, 480);
+    let e = fusion.process(&FrameInput { labels: Some(&labels), ..input(&ok) }).unwrap_err().to_string();
+    assert!(e.contains("label image"), "{e}");
+    assert_eq!(fusion.frames(), 0, "failed frames leave the pipeline untouched");
+    assert!(fusion.process(&input(&ok)).is_ok());
+    let bad = FusionParams { icp_weight: -1.0, ..FusionParams::default() };
+    assert!(Fusion::new(&SensorSetup::kinect(&rig), bad).unwrap_err().to_string().contains("icp_weight"));
 }

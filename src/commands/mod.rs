@@ -5,6 +5,7 @@ pub mod calibrate;
 pub mod dataset;
 pub mod demo;
 pub mod estimate;
+pub mod fuse;
 pub mod render;
 pub mod segment;
 pub mod validate;

@@ -124,6 +124,7 @@ pub struct Fusion {
     map: SurfelMap,
     frame: u32,
     pose: Isometry3<f64>,
+    initial_pose_set: bool,
     last_prior: Option<Isometry3<f64>>,
     trajectory: Vec<(f64, Isometry3<f64>)>,
 }
@@ -172,16 +173,19 @@ impl Fusion {
             map: SurfelMap::new(),
             frame: 0,
             pose: Isometry3::identity(),
+            initial_pose_set: false,
             last_prior: None,
             trajectory: Vec::new(),
             camera,
         })
     }
 
-    /// Sets the pose of the first frame (`T_world_camera`); ignored after it.
+    /// Sets the pose of the first frame (`T_world_camera`); ignored after it. Without it the first frame is
+    /// placed at its prior (prior init modes) or at the identity.
     pub fn set_initial_pose(&mut self, t_world_camera: Isometry3<f64>) {
         if self.frame == 0 {
             self.pose = t_world_camera;
+            self.initial_pose_set = true;
         }
     }
 
@@ -370,7 +374,7 @@ impl Fusion {
         let mut tracking = None;
         let pose = if self.frame == 0 {
             match (p.init, input.t_world_prior) {
-                (InitMode::PriorAbsolute | InitMode::PriorMotion, Some(now)) => now,
+                (InitMode::PriorAbsolute | InitMode::PriorMotion, Some(now)) if !self.initial_pose_set => now,
                 _ => self.pose,
             }
         } else {

@@ -127,6 +127,7 @@ fn accumulate(
     t: &Rigid32,
     params: &FusionParams,
     use_image: bool,
+    rows: &mut Vec<(Normal, Normal)>,
 ) -> (Normal, Normal) {
     let w = live.width;
     let max_d2 = params.icp_max_distance_m * params.icp_max_distance_m;
@@ -140,63 +141,60 @@ fn accumulate(
         .par_chunks(w)
         .zip(live.normal.par_chunks(w))
         .enumerate()
-        .fold(
-            || (Normal::default(), Normal::default()),
-            |(mut icp, mut img), (v, (vrow, nrow))| {
-                for u in 0..w {
-                    let vl = vrow[u];
-                    let nl = nrow[u];
-                    if vl[2] <= 0.0 || !is_valid_normal(nl) {
-                        continue;
-                    }
-                    let p = t.apply(vl);
-                    let Some(px0) = camera.project(p) else { continue };
-                    let px = FusionCamera::to_level(px0, level);
-                    let (mu, mv) = (px[0].round(), px[1].round());
-                    if mu < 0.0 || mv < 0.0 || mu >= model.width as f32 || mv >= model.height as f32 {
-                        continue;
-                    }
-                    let j = mv as usize * model.width + mu as usize;
-                    let q = model.vertex[j];
-                    let nq = model.normal[j];
-                    if q[2] <= 0.0 || !is_valid_normal(nq) {
-                        continue;
-                    }
-                    let d = sub(p, q);
-                    if dot(d, d) > max_d2 || dot(t.rotate(nl), nq) < cos_max {
-                        continue;
-                    }
-                    let r = dot(nq, d);
-                    let c = cross(p, nq);
-                    let wr = if r.abs() <= icp_huber { 1.0 } else { icp_huber / r.abs() };
-                    icp.add([c[0], c[1], c[2], nq[0], nq[1], nq[2]], r, wr);
-                    if !use_image {
-                        continue;
-                    }
-                    let a_live = live.intensity[v * w + u];
-                    if !a_live.is_finite() {
-                        continue;
-                    }
-                    let Some((a_model, g)) = bilinear(model, px[0], px[1]) else { continue };
-                    if g[0] == 0.0 && g[1] == 0.0 {
-                        // Flat intensity: no information about motion, only noise in the residual.
-                        continue;
-                    }
-                    let iz = 1.0 / p[2];
-                    let gw = [
-                        g[0] * lfx * iz,
-                        g[1] * lfy * iz,
-                        -(g[0] * lfx * p[0] + g[1] * lfy * p[1]) * iz * iz,
-                    ];
-                    let ri = a_model - a_live;
-                    let wt = if ri.abs() <= huber { 1.0 } else { huber / ri.abs() };
-                    let c = cross(p, gw);
-                    img.add([c[0], c[1], c[2], gw[0], gw[1], gw[2]], ri, wt);
+        .map(|(v, (vrow, nrow))| {
+            let (mut icp, mut img) = (Normal::default(), Normal::default());
+            for u in 0..w {
+                let vl = vrow[u];
+                let nl = nrow[u];
+                if vl[2] <= 0.0 || !is_valid_normal(nl) {
+                    continue;
                 }
-                (icp, img)
-            },
-        )
-        .reduce(|| (Normal::default(), Normal::default()), |a, b| (a.0.merge(b.0), a.1.merge(b.1)))
+                let p = t.apply(vl);
+                let Some(px0) = camera.project(p) else { continue };
+                let px = FusionCamera::to_level(px0, level);
+                let (mu, mv) = (px[0].round(), px[1].round());
+                if mu < 0.0 || mv < 0.0 || mu >= model.width as f32 || mv >= model.height as f32 {
+                    continue;
+                }
+                let j = mv as usize * model.width + mu as usize;
+                let q = model.vertex[j];
+                let nq = model.normal[j];
+                if q[2] <= 0.0 || !is_valid_normal(nq) {
+                    continue;
+                }
+                let d = sub(p, q);
+                if dot(d, d) > max_d2 || dot(t.rotate(nl), nq) < cos_max {
+                    continue;
+                }
+                let r = dot(nq, d);
+                let c = cross(p, nq);
+                let wr = if r.abs() <= icp_huber { 1.0 } else { icp_huber / r.abs() };
+                icp.add([c[0], c[1], c[2], nq[0], nq[1], nq[2]], r, wr);
+                if !use_image {
+                    continue;
+                }
+                let a_live = live.intensity[v * w + u];
+                if !a_live.is_finite() {
+                    continue;
+                }
+                let Some((a_model, g)) = bilinear(model, px[0], px[1]) else { continue };
+                if g[0] == 0.0 && g[1] == 0.0 {
+                    // Flat intensity: no information about motion, only noise in the residual.
+                    continue;
+                }
+                let iz = 1.0 / p[2];
+                let gw =
+                    [g[0] * lfx * iz, g[1] * lfy * iz, -(g[0] * lfx * p[0] + g[1] * lfy * p[1]) * iz * iz];
+                let ri = a_model - a_live;
+                let wt = if ri.abs() <= huber { 1.0 } else { huber / ri.abs() };
+                let c = cross(p, gw);
+                img.add([c[0], c[1], c[2], gw[0], gw[1], gw[2]], ri, wt);
+            }
+            (icp, img)
+        })
+        .collect_into_vec(rows);
+    // Summed in row order, so the result does not depend on how rayon split the work.
+    rows.iter().fold((Normal::default(), Normal::default()), |a, b| (a.0.merge(b.0), a.1.merge(b.1)))
 }
 
 /// Tracks the live pyramid against the model's predicted view, from `init` (`T_pred_cur`).
@@ -210,6 +208,7 @@ pub fn track(
     let use_image = matches!(params.mode, TrackingMode::IcpRgb | TrackingMode::IcpLabel);
     let w2 = (params.icp_weight as f64).powi(2);
     let mut t = init;
+    let mut rows = Vec::with_capacity(live.levels[0].height);
     let mut stats = TrackingStats {
         iterations: 0,
         icp_correspondences: 0,
@@ -228,6 +227,7 @@ pub fn track(
                 &Rigid32::from_isometry(&t),
                 params,
                 use_image,
+                &mut rows,
             );
             stats.iterations += 1;
             if level == 0 {
