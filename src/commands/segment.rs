@@ -13,7 +13,7 @@ use robots::sensor::FrameDirReader;
 use serde::Serialize;
 
 /// The shipped model, relative to the repository root.
-pub const DEFAULT_MODEL: &str = "models/segnet_a.onnx";
+pub const DEFAULT_MODEL: &str = "models/segnet.onnx";
 
 /// Arguments of `dsr segment`.
 #[derive(Debug, Args)]
@@ -21,7 +21,7 @@ pub struct SegmentArgs {
     /// Frame directory (`dsr render`, or `heldout_frames/` of `dsr dataset`).
     #[arg(long)]
     pub frames: PathBuf,
-    /// ONNX model file [default: models/segnet_a.onnx].
+    /// ONNX model file [default: models/segnet.onnx, the better of the two shipped variants].
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Output directory [default: FRAMES/segmentation].
