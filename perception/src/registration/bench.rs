@@ -262,6 +262,8 @@ pub fn case_crop_vs_candidate(model: &ObjectModel, mesh: &PreparedMesh, rng: &mu
 }
 
 fn export(dir: &Path, case: &str, t: &Trial) -> Result<(), RegistrationError> {
+    // File names without spaces or '>' (the case "150k scene -> 5k model" becomes "150k_scene_to_5k_model").
+    let case = &case.replace(" -> ", "_to_").replace(' ', "_");
     let io = |e: crate::cloud::CloudError| RegistrationError::InvalidParameter {
         name: "export_dir",
         value: 0.0,
