@@ -24,6 +24,7 @@ use crate::pipeline::estimate::{
     tracked_objects, CalibrationSource, LabelSource, Method, ObjectEstimate, Perceiver,
 };
 use crate::pipeline::records::{mean_std, write_jsonl, PoseRecordLine};
+use crate::pipeline::trial::{cap_grasp_trial, CapGraspTrial};
 use crate::report::charts::histogram_svg;
 use crate::report::HtmlReport;
 
@@ -45,6 +46,9 @@ pub struct DemoArgs {
     /// Output directory (report.html, results.jsonl).
     #[arg(long, default_value = "out/demo")]
     pub out: PathBuf,
+    /// Skip the physical cap-grasp trials.
+    #[arg(long)]
+    pub no_trials: bool,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -101,6 +105,8 @@ pub struct DemoSummary {
     pub calibration: CalibrationSource,
     /// Per object and method.
     pub rows: Vec<SummaryRow>,
+    /// Physical cap grasps planned from each method's final engine estimate.
+    pub trials: Vec<CapGraspTrial>,
     /// Report path.
     pub report: PathBuf,
     /// Total wall time, s.
@@ -133,6 +139,17 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
                 r.rotation_deg_mean,
                 r.rotation_deg_std,
                 r.ms_mean
+            );
+        }
+        for t in &summary.trials {
+            println!(
+                "cap grasp from {:<11} {:<8} lift {:>6.1} mm  {}  ({:.1} s simulated, {:.1} s wall)",
+                t.pose_source,
+                if t.success { "SUCCESS" } else { "FAIL" },
+                t.lift_mm,
+                t.failure.as_deref().unwrap_or(""),
+                t.sim_s,
+                t.wall_s
             );
         }
         println!("report: {}  ({:.1} s)", summary.report.display(), summary.wall_s);
@@ -307,6 +324,27 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
     }
     bar.finish_and_clear();
 
+    let mut trials = Vec::new();
+    if !args.no_trials {
+        for (method, estimates) in [(Method::SegIcp, &previous), (Method::SegIcpDsr, &previous_dsr)] {
+            // The engine is the first tracked object; its last estimate drives the plan.
+            match estimates.first().copied().flatten() {
+                Some(t_world_engine) => {
+                    tracing::info!(method = method.name(), "cap grasp trial in physics");
+                    trials.push(cap_grasp_trial(&session.inst, &t_world_engine, method.name())?);
+                }
+                None => trials.push(CapGraspTrial {
+                    pose_source: method.name().into(),
+                    planned: false,
+                    success: false,
+                    failure: Some("no engine estimate".into()),
+                    lift_mm: 0.0,
+                    sim_s: 0.0,
+                    wall_s: 0.0,
+                }),
+            }
+        }
+    }
     let rows = summarize(&records);
     let report_path = args.out.join("report.html");
     write_jsonl(&args.out.join("results.jsonl"), &records)?;
@@ -351,6 +389,22 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
     let (a, b) = (by_method(Method::SegIcp), by_method(Method::SegIcpDsr));
     let svg = histogram_svg("translation error", "mm", &[("SegICP", &a), ("SegICP-DSR", &b)], 20)?;
     report.svg(&svg, "translation error over all frames and objects");
+    if !trials.is_empty() {
+        report.heading("Cap grasp in physics (rapier), planned from each method's last engine estimate");
+        let rows: Vec<Vec<String>> = trials
+            .iter()
+            .map(|t| {
+                vec![
+                    t.pose_source.clone(),
+                    if t.success { "success".into() } else { "failure".into() },
+                    t.failure.clone().unwrap_or_default(),
+                    format!("{:.1}", t.lift_mm),
+                    format!("{:.1}", t.sim_s),
+                ]
+            })
+            .collect();
+        report.table(&["plan from", "outcome", "failure mode", "cap lift mm", "simulated s"], &rows);
+    }
     report.write(&report_path)?;
     Ok(DemoSummary {
         scene: scene.name.clone(),
@@ -359,6 +413,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         labels: perceiver.labels,
         calibration: perceiver.calibration,
         rows,
+        trials,
         report: report_path,
         wall_s: t_start.elapsed().as_secs_f64(),
     })
