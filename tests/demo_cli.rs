@@ -1,7 +1,7 @@
 //! End to end: `dsr demo` on the default scene estimates the task objects with both methods and writes a report.
 //!
 //! With oracle labels and the oracle calibration (both reported as such) the engine must be found to within a
-//! few millimetres in every frame: a regression anywhere in rendering, depth registration, fusion or
+//! few millimetres in every frame; with the CNN's labels within 5 mm in most frames: a regression anywhere in rendering, depth registration, fusion or
 //! registration breaks this.
 
 use std::path::PathBuf;
@@ -34,9 +34,26 @@ fn row<'a>(summary: &'a serde_json::Value, object: &str, method: &str) -> &'a se
 }
 
 #[test]
+fn demo_with_cnn_labels_finds_the_engine_and_grasps_the_cap_in_physics() {
+    let out = temp_dir("demo-cnn");
+    let s = demo(&out, &[]);
+    assert_eq!(s["labels"], "cnn");
+    let single = row(&s, "engine", "SegICP");
+    assert!(single["success_percent"].as_f64().unwrap() >= 80.0, "{single}");
+    assert!(single["translation_mm_mean"].as_f64().unwrap() < 5.0, "{single}");
+    let trials = s["trials"].as_array().unwrap();
+    assert_eq!(trials.len(), 2, "one physical grasp per method: {s}");
+    for t in trials {
+        assert_eq!(t["planned"], true, "{t}");
+        assert_eq!(t["success"], true, "{t}");
+        assert!(t["lift_mm"].as_f64().unwrap() >= 30.0, "{t}");
+    }
+}
+
+#[test]
 fn demo_estimates_the_engine_with_both_methods_and_writes_the_report() {
     let out = temp_dir("demo");
-    let s = demo(&out, &[]);
+    let s = demo(&out, &["--labels", "oracle", "--no-trials"]);
     assert_eq!(s["labels"], "oracle");
     assert_eq!(s["calibration"], "oracle");
     let single = row(&s, "engine", "SegICP");

@@ -14,6 +14,7 @@ use nalgebra::Isometry3;
 use perception::fusion::io::map_to_cloud;
 use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
 use perception::registration::{pose_error, PoseError};
+use perception::segmentation::CnnSegmenter;
 use robots::sensor::{Frame, FrameTruth, PoseRecord};
 use robots::Kinect1Rig;
 use scenes::Scene;
@@ -43,6 +44,12 @@ pub struct DemoArgs {
     /// Camera parameters perception uses: nominal (uncalibrated) or oracle (the true device).
     #[arg(long, value_enum, default_value = "oracle")]
     pub calibration: CalibrationArg,
+    /// Labels perception uses: the segmentation CNN, or the simulator's label images (oracle).
+    #[arg(long, value_enum, default_value = "cnn")]
+    pub labels: LabelsArg,
+    /// The segmentation model for `--labels cnn`.
+    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/models/segnet.onnx"))]
+    pub model: PathBuf,
     /// Output directory (report.html, results.jsonl).
     #[arg(long, default_value = "out/demo")]
     pub out: PathBuf,
@@ -60,6 +67,15 @@ pub enum CalibrationArg {
     /// The device's nominal parameters.
     Nominal,
     /// The simulator's true device (oracle).
+    Oracle,
+}
+
+/// `--labels` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum LabelsArg {
+    /// The segmentation CNN.
+    Cnn,
+    /// The simulator's true label images (oracle).
     Oracle,
 }
 
@@ -247,7 +263,17 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         CalibrationArg::Oracle => (session.kinect.rig, CalibrationSource::Oracle),
     };
     tracing::info!(scene = %scene.name, frames = args.frames, seed = args.seed, ?calibration, "demo: building object models");
-    let perceiver = Perceiver::new(rig, calibration, LabelSource::Oracle, session.inst.robot.t_world_base)?;
+    let (label_source, mut cnn) = match args.labels {
+        LabelsArg::Oracle => (LabelSource::Oracle, None),
+        LabelsArg::Cnn => (
+            LabelSource::Cnn,
+            Some(
+                CnnSegmenter::load(&args.model)
+                    .with_context(|| format!("loading the segmentation model {}", args.model.display()))?,
+            ),
+        ),
+    };
+    let perceiver = Perceiver::new(rig, calibration, label_source, session.inst.robot.t_world_base)?;
     let head = session.head_poses();
     let bar = if args.json { ProgressBar::hidden() } else { ProgressBar::new(args.frames as u64) };
     bar.set_style(
@@ -268,8 +294,12 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
     for i in 0..args.frames {
         let (pan, tilt) = head[i % head.len()];
         let (frame, truth) = session.capture(i as u64, pan, tilt);
-        // Oracle segmentation: the simulator's label image (reported as such in every record).
-        let labels = &truth.labels_rgb;
+        // Labels from the CNN, or the simulator's label image (an oracle, reported as such in every record).
+        let cnn_labels = match cnn.as_mut() {
+            Some(seg) => Some(seg.segment_rgb(&frame.rgb).with_context(|| format!("segmenting frame {i}"))?),
+            None => None,
+        };
+        let labels = cnn_labels.as_ref().unwrap_or(&truth.labels_rgb);
         let estimates = perceiver.single_frame(&frame, labels, &previous)?;
         for (k, est) in estimates.iter().enumerate() {
             previous[k] = est.t_world_object.as_ref().ok().copied();
@@ -364,7 +394,11 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         report.begin_row();
         report.png(&png_bytes(&image::DynamicImage::ImageRgb8(frame.rgb.clone()))?, "RGB camera");
         report.png(&png_bytes(&depth_preview(frame))?, "depth (IR camera), black = invalid");
-        report.png(&png_bytes(&label_overlay(frame, &truth.labels_rgb))?, "labels used (oracle)");
+        report.png(&png_bytes(&label_overlay(frame, &truth.labels_rgb))?, "true labels (simulator)");
+        if let Some(seg) = cnn.as_mut() {
+            let predicted = seg.segment_rgb(&frame.rgb)?;
+            report.png(&png_bytes(&label_overlay(frame, &predicted))?, "CNN labels (used)");
+        }
         report.end_row();
     }
     report.heading("Pose errors");

@@ -25,6 +25,8 @@ use serde::{Deserialize, Serialize};
 pub enum LabelSource {
     /// The simulator's true label image (an oracle segmentation).
     Oracle,
+    /// The segmentation CNN (`models/segnet.onnx`) on the RGB image.
+    Cnn,
 }
 
 /// Where the camera parameters come from.
