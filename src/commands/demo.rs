@@ -21,9 +21,7 @@ use scenes::Scene;
 use serde::Serialize;
 
 use crate::pipeline::capture::SimSession;
-use crate::pipeline::estimate::{
-    tracked_objects, CalibrationSource, LabelSource, Method, ObjectEstimate, Perceiver,
-};
+use crate::pipeline::estimate::{CalibrationSource, LabelSource, Method, ObjectEstimate, Perceiver};
 use crate::pipeline::records::{mean_std, write_jsonl, PoseRecordLine};
 use crate::pipeline::trial::{cap_grasp_trial, CapGraspTrial};
 use crate::report::charts::histogram_svg;
@@ -186,10 +184,11 @@ fn record(
     est: &ObjectEstimate,
     truth: Option<&Isometry3<f64>>,
 ) -> PoseRecordLine {
-    let symmetry = tracked_objects()
-        .into_iter()
-        .find(|(n, _, _)| *n == est.object)
-        .map(|(_, _, s)| s)
+    let symmetry = perceiver
+        .models
+        .iter()
+        .find(|m| m.name == est.object)
+        .map(|m| m.symmetry)
         .unwrap_or(perception::registration::Symmetry::None);
     let error: Option<PoseError> = match (&est.t_world_object, truth) {
         (Ok(t), Some(t_true)) => Some(pose_error(t, t_true, &symmetry)),
@@ -290,7 +289,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         FusionParams { init: InitMode::PriorMotion, confidence_threshold: 4.0, ..FusionParams::default() };
     let mut fusion = Fusion::new(&SensorSetup::kinect(&perceiver.rig), fusion_params.clone())?;
     let mut surfels = 0usize;
-    let mut first_frame: Option<(Frame, FrameTruth)> = None;
+    let mut first_frame: Option<(Frame, FrameTruth, Option<image::GrayImage>)> = None;
     for i in 0..args.frames {
         let (pan, tilt) = head[i % head.len()];
         let (frame, truth) = session.capture(i as u64, pan, tilt);
@@ -348,7 +347,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
             ));
         }
         if first_frame.is_none() {
-            first_frame = Some((frame, truth));
+            first_frame = Some((frame, truth, cnn_labels));
         }
         bar.inc(1);
     }
@@ -389,15 +388,14 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         fusion_params.mode.name(),
         surfels
     ));
-    if let Some((frame, truth)) = &first_frame {
+    if let Some((frame, truth, cnn_labels)) = &first_frame {
         report.heading("Frame 0");
         report.begin_row();
         report.png(&png_bytes(&image::DynamicImage::ImageRgb8(frame.rgb.clone()))?, "RGB camera");
         report.png(&png_bytes(&depth_preview(frame))?, "depth (IR camera), black = invalid");
         report.png(&png_bytes(&label_overlay(frame, &truth.labels_rgb))?, "true labels (simulator)");
-        if let Some(seg) = cnn.as_mut() {
-            let predicted = seg.segment_rgb(&frame.rgb)?;
-            report.png(&png_bytes(&label_overlay(frame, &predicted))?, "CNN labels (used)");
+        if let Some(predicted) = cnn_labels {
+            report.png(&png_bytes(&label_overlay(frame, predicted))?, "CNN labels (used)");
         }
         report.end_row();
     }

@@ -23,7 +23,7 @@ pub const ARM_Q_IN_VIEW: [f64; 7] = [0.0, 0.8, 0.0, -1.2, 0.0, 1.0, 0.0];
 const GRIPPER_OPENING_M: f64 = 0.05;
 
 /// Frame period of the simulated Kinect1 (30 Hz), seconds.
-const FRAME_PERIOD_S: f64 = 1.0 / 30.0;
+pub const FRAME_PERIOD_S: f64 = 1.0 / 30.0;
 
 /// Arguments of `dsr render`.
 #[derive(Debug, Args)]
@@ -80,7 +80,7 @@ pub fn t_world_ir(sys: &SystemModel, t_world_base: &Isometry3<f64>, q: &[f64]) -
 }
 
 /// The joint state a robot driver would publish for `q`.
-fn joint_state(sys: &SystemModel, q: &[f64]) -> JointState {
+pub fn joint_state(sys: &SystemModel, q: &[f64]) -> JointState {
     let names: Vec<String> = sys.tree.joint_names().iter().map(|s| s.to_string()).collect();
     let positions = names.iter().map(|n| sys.tree.q_index(n).map(|i| q[i]).unwrap_or(0.0)).collect();
     JointState { names, positions }

@@ -9,8 +9,7 @@ use scenes::{Scene, SceneInstance};
 use sim::kinect::{Kinect1Sim, NoiseParams};
 use sim::render::RenderScene;
 
-/// Frame period of the simulated Kinect1 (30 Hz), seconds.
-pub const FRAME_PERIOD_S: f64 = 1.0 / 30.0;
+use crate::commands::render::{joint_state, t_world_ir, FRAME_PERIOD_S};
 
 /// Gripper opening while only looking (m).
 const LOOK_GRIPPER_OPENING_M: f64 = 0.05;
@@ -68,14 +67,12 @@ impl SimSession {
 
     /// The joint state a robot driver publishes for `q` (what perception sees; no truth).
     pub fn joint_state(&self, q: &[f64]) -> JointState {
-        let names: Vec<String> = self.sys.tree.joint_names().iter().map(|s| s.to_string()).collect();
-        let positions = names.iter().map(|n| self.sys.tree.q_index(n).map(|i| q[i]).unwrap_or(0.0)).collect();
-        JointState { names, positions }
+        joint_state(&self.sys, q)
     }
 
     /// True pose of the IR optical frame in the world at `q` (the head's kinematics, the mount as built).
     pub fn t_world_ir(&self, q: &[f64]) -> Isometry3<f64> {
-        self.inst.robot.t_world_base * self.sys.tree.link_pose(q, self.sys.links.kinect_ir)
+        t_world_ir(&self.sys, &self.inst.robot.t_world_base, q)
     }
 
     /// Captures frame `index` with the head at (pan, tilt).

@@ -12,7 +12,7 @@ use image::GrayImage;
 use nalgebra::Isometry3;
 use perception::candidates::CandidateParams;
 use perception::cloud::{crop_label, DepthParams, DepthProjector, PointCloud};
-use perception::registration::{ObjectModel, PoseEstimate, SegIcp, SegIcpParams, Symmetry};
+use perception::registration::{ObjectModel, PoseEstimate, SegIcp, SegIcpParams};
 use robots::models::system;
 use robots::sensor::{Frame, JointState};
 use robots::{Kinect1Rig, SystemModel};
@@ -62,14 +62,8 @@ impl Method {
     }
 }
 
-/// The objects perception registers, with their symmetry (errors and pruning are symmetry-aware).
-pub fn tracked_objects() -> Vec<(&'static str, ObjectKind, Symmetry)> {
-    vec![
-        ("engine", ObjectKind::Engine, Symmetry::None),
-        ("funnel", ObjectKind::Funnel, Symmetry::about_z()),
-        ("oil_bottle", ObjectKind::OilBottle, Symmetry::discrete_about_z(2)),
-    ]
-}
+/// The objects perception registers (their symmetries come from [`ObjectModel::for_kind`]).
+pub const TRACKED_OBJECTS: [ObjectKind; 3] = [ObjectKind::Engine, ObjectKind::Funnel, ObjectKind::OilBottle];
 
 /// One object's estimate from one method.
 #[derive(Clone, Debug)]
@@ -98,7 +92,7 @@ pub struct Perceiver {
     pub t_world_base: Isometry3<f64>,
     sys: SystemModel,
     projector: DepthProjector,
-    /// Object models (mesh + candidates), in [`tracked_objects`] order.
+    /// Object models (mesh + candidates), in [`TRACKED_OBJECTS`] order.
     pub models: Vec<ObjectModel>,
     segicp: SegIcp,
 }
@@ -112,11 +106,11 @@ impl Perceiver {
         t_world_base: Isometry3<f64>,
     ) -> anyhow::Result<Self> {
         let projector = DepthProjector::new(rig.ir, rig.rgb, rig.t_ir_rgb.inverse());
-        let models = tracked_objects()
-            .into_iter()
-            .map(|(name, kind, symmetry)| {
-                ObjectModel::new(name, kind.class(), &kind.mesh(), symmetry, &CandidateParams::default())
-                    .with_context(|| format!("building the {name} model"))
+        let models = TRACKED_OBJECTS
+            .iter()
+            .map(|kind| {
+                ObjectModel::for_kind(kind, &CandidateParams::default())
+                    .with_context(|| format!("building the {} model", kind.name()))
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
         Ok(Self {
@@ -165,25 +159,26 @@ impl Perceiver {
     ) -> anyhow::Result<Vec<ObjectEstimate>> {
         let t_world_rgb = self.t_world_rgb(&frame.joints)?;
         let cloud = self.frame_cloud(frame, labels)?;
-        Ok(self
-            .models
-            .iter()
-            .enumerate()
-            .map(|(i, model)| {
-                let prev = previous.get(i).copied().flatten().map(|t_world_object| {
-                    PoseEstimate::oracle(&model.name, model.class, t_world_rgb.inverse() * t_world_object)
-                });
-                self.register(model, &cloud, &t_world_rgb, prev.as_ref())
-            })
-            .collect())
+        Ok(self.register_all(&cloud, &t_world_rgb, previous))
     }
 
-    /// SegICP on a world-frame labelled cloud (the fused map), seen from `viewpoint` (world frame).
+    /// SegICP on a world-frame labelled cloud (the fused map).
     pub fn fused(
         &self,
         cloud_world: &PointCloud,
         previous: &[Option<Isometry3<f64>>],
     ) -> Vec<ObjectEstimate> {
+        self.register_all(cloud_world, &Isometry3::identity(), previous)
+    }
+
+    /// Every tracked object in a cloud whose frame is at `t_world_cloud`; `previous` are world-frame estimates.
+    fn register_all(
+        &self,
+        cloud: &PointCloud,
+        t_world_cloud: &Isometry3<f64>,
+        previous: &[Option<Isometry3<f64>>],
+    ) -> Vec<ObjectEstimate> {
+        let t_cloud_world = t_world_cloud.inverse();
         self.models
             .iter()
             .enumerate()
@@ -192,8 +187,8 @@ impl Perceiver {
                     .get(i)
                     .copied()
                     .flatten()
-                    .map(|t| PoseEstimate::oracle(&model.name, model.class, t));
-                self.register(model, cloud_world, &Isometry3::identity(), prev.as_ref())
+                    .map(|t| PoseEstimate::oracle(&model.name, model.class, t_cloud_world * t));
+                self.register(model, cloud, t_world_cloud, prev.as_ref())
             })
             .collect()
     }
