@@ -4,6 +4,8 @@
 //! one match arm in `main`.
 
 mod commands;
+#[allow(dead_code)] // used by the experiment commands as they land
+mod experiments;
 mod pipeline;
 mod report;
 
