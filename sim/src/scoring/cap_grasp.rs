@@ -3,9 +3,10 @@
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
+use super::backend::ScoredWorld;
 use super::monitor::{TrialMonitor, CONTACT_NOISE_N};
 use crate::physics::world::OwnerKind;
-use crate::physics::{PhysicsError, PhysicsWorld};
+use crate::physics::PhysicsError;
 
 /// Lift above the seat that counts as "removed" (m).
 pub const CAP_LIFT_SUCCESS_M: f64 = 0.030;
@@ -44,8 +45,8 @@ pub struct CapGraspScore {
 
 /// Scores the cap grasp at the end of a trial. `t_world_seat`: where the cap sat at the start (its seated
 /// pose).
-pub fn score_cap_grasp(
-    world: &PhysicsWorld,
+pub fn score_cap_grasp<W: ScoredWorld + ?Sized>(
+    world: &W,
     monitor: &TrialMonitor,
     t_world_seat: &Isometry3<f64>,
 ) -> Result<CapGraspScore, PhysicsError> {

@@ -4,8 +4,9 @@
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
+use super::backend::ScoredWorld;
 use super::monitor::TrialMonitor;
-use crate::physics::{PhysicsError, PhysicsWorld};
+use crate::physics::PhysicsError;
 
 /// Travel of the tip below the rim required (m): the paper's 2.1 cm.
 pub const INSERTION_TRAVEL_M: f64 = 0.021;
@@ -57,8 +58,8 @@ pub struct FunnelScore {
 /// frame; `port_radius_m` and `tip_radius_m` from the object models; `t_tcp_funnel_grasped`: the funnel's
 /// pose in the tcp frame right after the grasp.
 #[allow(clippy::too_many_arguments)]
-pub fn score_funnel_insertion(
-    world: &PhysicsWorld,
+pub fn score_funnel_insertion<W: ScoredWorld + ?Sized>(
+    world: &W,
     monitor: &TrialMonitor,
     t_funnel_tip: &Isometry3<f64>,
     t_engine_port: &Isometry3<f64>,

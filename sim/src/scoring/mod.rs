@@ -6,11 +6,13 @@
 //! final state. No tolerance is checked against the planner's numbers: a grasp succeeds when the cap is up
 //! and between the pads, an insertion when the tip is physically inside the port.
 
+pub mod backend;
 pub mod cap_grasp;
 pub mod funnel_insertion;
 pub mod monitor;
 pub mod trial;
 
+pub use backend::ScoredWorld;
 pub use cap_grasp::{score_cap_grasp, CapGraspFailure, CapGraspScore};
 pub use funnel_insertion::{score_funnel_insertion, FunnelFailure, FunnelScore};
 pub use monitor::TrialMonitor;

@@ -3,8 +3,9 @@
 use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
 
+use super::backend::ScoredWorld;
 use crate::physics::world::OwnerKind;
-use crate::physics::{PhysicsError, PhysicsWorld};
+use crate::physics::PhysicsError;
 
 /// History of one trial: peak forces by contact kind and extremes of the task object's motion.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -43,7 +44,7 @@ pub const CONTACT_NOISE_N: f64 = 0.5;
 
 impl TrialMonitor {
     /// Starts watching `object` and `engine` in `world` now.
-    pub fn new(world: &PhysicsWorld, object: &str, engine: &str) -> Result<Self, PhysicsError> {
+    pub fn new<W: ScoredWorld + ?Sized>(world: &W, object: &str, engine: &str) -> Result<Self, PhysicsError> {
         let unknown = |n: &str| PhysicsError::Unknown { kind: "object", name: n.to_string() };
         let object_owner = world.owner_index(object).ok_or_else(|| unknown(object))?;
         let engine_owner = world.owner_index(engine).ok_or_else(|| unknown(engine))?;
@@ -67,7 +68,11 @@ impl TrialMonitor {
 
     /// Records the world's last step. `t_object_tip`: the tip frame in the object frame and `t_engine_port`
     /// the port in the engine frame, for insertion depth (pass `None` for grasps).
-    pub fn observe(&mut self, world: &PhysicsWorld, tip: Option<(&Isometry3<f64>, &Isometry3<f64>)>) {
+    pub fn observe<W: ScoredWorld + ?Sized>(
+        &mut self,
+        world: &W,
+        tip: Option<(&Isometry3<f64>, &Isometry3<f64>)>,
+    ) {
         let owners = world.owners();
         for c in world.contacts_now() {
             if c.force_n < CONTACT_NOISE_N {
@@ -105,25 +110,25 @@ impl TrialMonitor {
                 self.max_tip_depth_m = self.max_tip_depth_m.max(-p_port_tip.translation.z);
             }
         }
-        self.watched_s += world.params().dt;
+        self.watched_s += world.dt();
     }
 
     /// Steps the world until its plan is over plus `settle_s`, observing every step.
-    pub fn run_plan(
+    pub fn run_plan<W: ScoredWorld + ?Sized>(
         &mut self,
-        world: &mut PhysicsWorld,
+        world: &mut W,
         settle_s: f64,
         tip: Option<(&Isometry3<f64>, &Isometry3<f64>)>,
     ) {
         let end = world.plan_end_s() + settle_s;
-        while world.time_s() + 0.5 * world.params().dt < end {
+        while world.time_s() + 0.5 * world.dt() < end {
             world.step();
             self.observe(world, tip);
         }
     }
 
     /// Engine displacement since the start: (translation m, rotation rad).
-    pub fn engine_motion(&self, world: &PhysicsWorld) -> Result<(f64, f64), PhysicsError> {
+    pub fn engine_motion<W: ScoredWorld + ?Sized>(&self, world: &W) -> Result<(f64, f64), PhysicsError> {
         let t = world.object_pose(&self.engine)?;
         let d = (t.translation.vector - self.t_world_engine_start.translation.vector).norm();
         Ok((d, t.rotation.angle_to(&self.t_world_engine_start.rotation)))
