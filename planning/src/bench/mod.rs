@@ -4,7 +4,7 @@
 mod diffik;
 mod ik;
 
-pub use diffik::{bench_diffik_collision, bench_diffik_reference, DiffIkBench};
+pub use diffik::{bench_diffik_collision, bench_diffik_reference, DiffIkBench, DiffIkProblem, StepTiming};
 pub use ik::{bench_ik, IkBench};
 
 use rand::Rng;
