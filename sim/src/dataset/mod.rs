@@ -16,12 +16,10 @@
 mod appearance;
 mod downsample;
 mod layout;
-mod robot_items;
 mod sample;
 mod writer;
 
 pub use downsample::{box_mean_rgb, majority_labels, DownsampleError};
 pub use layout::{random_scene, SceneFamily};
-pub use robot_items::{robot_render_items, RobotMeshes};
 pub use sample::{render_sample, Sample, SampleError, SampleSpec};
 pub use writer::{write_dataset, DatasetConfig, DatasetError, DatasetSummary, Split, DATASET_JSON};

@@ -11,9 +11,8 @@ use scenes::SceneError;
 use super::appearance::{random_lighting, scene_items};
 use super::downsample::{box_mean_rgb, majority_labels, DownsampleError};
 use super::layout::{random_scene, SceneFamily};
-use super::robot_items::{robot_render_items, RobotMeshes};
 use crate::kinect::{Kinect1Sim, NoiseParams};
-use crate::render::RenderScene;
+use crate::render::{RenderScene, RobotGeometry};
 
 /// What to render for one sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -92,7 +91,7 @@ fn aim_head(target: [f64; 3], rng: &mut impl Rng) -> [f64; 2] {
 pub fn render_sample(
     spec: &SampleSpec,
     system: &SystemModel,
-    robot: &RobotMeshes,
+    robot: &RobotGeometry,
 ) -> Result<Sample, SampleError> {
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
     let mut last_err = None;
@@ -129,7 +128,7 @@ pub fn render_sample(
     let t_world_links: Vec<Isometry3<f64>> =
         system.tree.link_poses(&q).into_iter().map(|t| t_world_base * t).collect();
     let first_id = scene.items.iter().map(|i| i.instance_id).max().unwrap_or(0) + 1;
-    scene.items.extend(robot_render_items(robot, system, &t_world_links, first_id));
+    scene.items.extend(robot.items(&t_world_links, first_id));
     let rig = Kinect1Rig::nominal().perturbed(rng.random());
     let sim = Kinect1Sim::new(rig, NoiseParams::default(), rng.random());
     let t_world_ir = t_world_links[system.links.kinect_ir.0];
@@ -165,7 +164,7 @@ mod tests {
     #[test]
     fn samples_are_deterministic_labelled_and_reduced() {
         let system = robots::models::system();
-        let robot = RobotMeshes::new(&system);
+        let robot = RobotGeometry::new(&system.tree);
         let a = render_sample(&spec(11, SceneFamily::HeldOut), &system, &robot).unwrap();
         let b = render_sample(&spec(11, SceneFamily::HeldOut), &system, &robot).unwrap();
         assert_eq!(a.rgb, b.rgb);

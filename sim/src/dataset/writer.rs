@@ -18,8 +18,8 @@ use scenes::ObjectClass;
 use serde::{Deserialize, Serialize};
 
 use super::layout::SceneFamily;
-use super::robot_items::RobotMeshes;
 use super::sample::{render_sample, SampleError, SampleSpec};
+use crate::render::RobotGeometry;
 
 /// Name of the summary file in a dataset directory.
 pub const DATASET_JSON: &str = "dataset.json";
@@ -167,7 +167,7 @@ pub fn write_dataset(
         }
     }
     let system = robots::models::system();
-    let robot = RobotMeshes::new(&system);
+    let robot = RobotGeometry::new(&system.tree);
     let done = AtomicUsize::new(0);
     let keep_frames = cfg.heldout_frames.min(heldout);
     type Counts = [u64; NUM_CLASSES];
