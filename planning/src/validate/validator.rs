@@ -196,20 +196,15 @@ impl Validator {
             }
             if let Some(v) = &traj.points[i].velocities {
                 for k in 0..n {
-                    let vk = v[column[k]];
-                    let r = vk.abs() / lim.velocity[k];
-                    summary.max_velocity_ratio = summary.max_velocity_ratio.max(r);
-                    if r > 1.0 {
-                        runs.add(
-                            ViolationKind::VelocityLimit,
-                            &names[k],
-                            i,
-                            t[i],
-                            vk,
-                            lim.velocity[k],
-                            vk.abs() - lim.velocity[k],
-                        );
-                    }
+                    runs.check_bound(
+                        ViolationKind::VelocityLimit,
+                        &names[k],
+                        i,
+                        t[i],
+                        v[column[k]],
+                        lim.velocity[k],
+                        &mut summary.max_velocity_ratio,
+                    );
                 }
             }
         }
@@ -222,19 +217,15 @@ impl Validator {
             let Some(v) = v else { continue };
             let tm = 0.5 * (t[i] + t[i + 1]);
             for k in 0..n {
-                let r = v[k].abs() / lim.velocity[k];
-                summary.max_velocity_ratio = summary.max_velocity_ratio.max(r);
-                if r > 1.0 {
-                    runs.add(
-                        ViolationKind::VelocityLimit,
-                        &names[k],
-                        i,
-                        tm,
-                        v[k],
-                        lim.velocity[k],
-                        v[k].abs() - lim.velocity[k],
-                    );
-                }
+                runs.check_bound(
+                    ViolationKind::VelocityLimit,
+                    &names[k],
+                    i,
+                    tm,
+                    v[k],
+                    lim.velocity[k],
+                    &mut summary.max_velocity_ratio,
+                );
             }
         }
         // Accelerations at interior points, and given velocities against central differences.
@@ -244,19 +235,15 @@ impl Validator {
             let h = 0.5 * (t[i + 1] - t[i - 1]);
             let ai: Vec<f64> = (0..n).map(|k| (b[k] - a[k]) / h).collect();
             for k in 0..n {
-                let r = ai[k].abs() / lim.acceleration[k];
-                summary.max_acceleration_ratio = summary.max_acceleration_ratio.max(r);
-                if r > 1.0 {
-                    runs.add(
-                        ViolationKind::AccelerationLimit,
-                        &names[k],
-                        i,
-                        t[i],
-                        ai[k],
-                        lim.acceleration[k],
-                        ai[k].abs() - lim.acceleration[k],
-                    );
-                }
+                runs.check_bound(
+                    ViolationKind::AccelerationLimit,
+                    &names[k],
+                    i,
+                    t[i],
+                    ai[k],
+                    lim.acceleration[k],
+                    &mut summary.max_acceleration_ratio,
+                );
             }
             if let Some(v) = &traj.points[i].velocities {
                 // Central difference weighted for uneven spacing.
@@ -284,20 +271,15 @@ impl Validator {
             let (Some(a0), Some(a1)) = (&acc[i], &acc[i + 1]) else { continue };
             let h = t[i + 1] - t[i];
             for k in 0..n {
-                let jk = (a1[k] - a0[k]) / h;
-                let r = jk.abs() / lim.jerk[k];
-                summary.max_jerk_ratio = summary.max_jerk_ratio.max(r);
-                if r > 1.0 {
-                    runs.add(
-                        ViolationKind::JerkLimit,
-                        &names[k],
-                        i,
-                        0.5 * (t[i] + t[i + 1]),
-                        jk,
-                        lim.jerk[k],
-                        jk.abs() - lim.jerk[k],
-                    );
-                }
+                runs.check_bound(
+                    ViolationKind::JerkLimit,
+                    &names[k],
+                    i,
+                    0.5 * (t[i] + t[i + 1]),
+                    (a1[k] - a0[k]) / h,
+                    lim.jerk[k],
+                    &mut summary.max_jerk_ratio,
+                );
             }
         }
     }

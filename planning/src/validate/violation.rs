@@ -234,6 +234,26 @@ impl RunCollector {
         ));
     }
 
+    /// Checks `value` against the symmetric bound ±`limit`: raises `max_ratio` to |value| / limit and records a
+    /// violation of `kind` when the bound is exceeded.
+    #[allow(clippy::too_many_arguments)]
+    pub fn check_bound(
+        &mut self,
+        kind: ViolationKind,
+        subject: &str,
+        index: usize,
+        time: f64,
+        value: f64,
+        limit: f64,
+        max_ratio: &mut f64,
+    ) {
+        let r = value.abs() / limit;
+        *max_ratio = max_ratio.max(r);
+        if r > 1.0 {
+            self.add(kind, subject, index, time, value, limit, value.abs() - limit);
+        }
+    }
+
     /// All runs, ordered by kind then start time.
     pub fn finish(mut self) -> Vec<Violation> {
         self.done.extend(self.open.into_iter().map(|(_, _, _, v)| v));
