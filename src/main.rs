@@ -40,6 +40,8 @@ enum Command {
     Fuse(commands::fuse::FuseArgs),
     /// Calibrate the Kinect's IR and RGB cameras (intrinsics, distortion, head mounting) from a target on the arm.
     Calibrate(commands::calibrate::CalibrateArgs),
+    /// Combine the shard directories of an experiment (`--shard I/N` runs) and rebuild its report.
+    Merge(commands::merge::MergeArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -58,5 +60,6 @@ fn main() -> anyhow::Result<()> {
         Command::Estimate(args) => commands::estimate::run(&args),
         Command::Fuse(args) => commands::fuse::run(&args),
         Command::Calibrate(args) => commands::calibrate::run(&args),
+        Command::Merge(args) => commands::merge::run(&args),
     }
 }

@@ -6,6 +6,7 @@ pub mod dataset;
 pub mod demo;
 pub mod estimate;
 pub mod fuse;
+pub mod merge;
 pub mod render;
 pub mod segment;
 pub mod validate;
