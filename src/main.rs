@@ -44,13 +44,13 @@ enum Command {
     Merge(commands::merge::MergeArgs),
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
     // Logs go to stderr; RUST_LOG overrides the default level (e.g. RUST_LOG=debug).
     tracing_subscriber::fmt()
         .with_env_filter(EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")))
         .with_writer(std::io::stderr)
         .init();
-    match Cli::parse().command {
+    let result = match Cli::parse().command {
         Command::Demo(args) => commands::demo::run(&args),
         Command::Render(args) => commands::render::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
@@ -61,5 +61,13 @@ fn main() -> anyhow::Result<()> {
         Command::Fuse(args) => commands::fuse::run(&args),
         Command::Calibrate(args) => commands::calibrate::run(&args),
         Command::Merge(args) => commands::merge::run(&args),
+    };
+    // One line per error (the context chain joined by ": "), so a user sees what to fix without a backtrace.
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
     }
 }

@@ -54,6 +54,100 @@ pub fn histogram_svg(
     Ok(svg)
 }
 
+/// Colour of series `k` (SegICP, SegICP-DSR, oracle, ...), the same in every chart.
+pub fn series_colour(k: usize) -> RGBAColor {
+    const C: [(u8, u8, u8); 4] = [(214, 69, 50), (40, 100, 200), (60, 160, 60), (140, 80, 170)];
+    let (r, g, b) = C[k % C.len()];
+    RGBColor(r, g, b).to_rgba()
+}
+
+/// Upper end of an axis from `0`: the largest finite value (or 1), padded by 5 %.
+fn axis_max(values: impl Iterator<Item = f64>) -> f64 {
+    let m = values.filter(|v| v.is_finite()).fold(0.0f64, f64::max);
+    if m > 0.0 {
+        m * 1.05
+    } else {
+        1.0
+    }
+}
+
+/// A scatter of (x, y) points per named series on axes from 0 (e.g. per-frame error against the frame number,
+/// or translation against rotation error). `y_max` clips the y axis (points above are drawn on the top edge,
+/// so outliers stay visible); `None` fits the data.
+pub fn scatter_svg(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(&str, &[(f64, f64)])],
+    y_max: Option<f64>,
+) -> anyhow::Result<String> {
+    let all = || series.iter().flat_map(|(_, v)| v.iter().copied());
+    let x_max = axis_max(all().map(|p| p.0));
+    let y_max = y_max.unwrap_or_else(|| axis_max(all().map(|p| p.1)));
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (720, 380)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 17))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..x_max, 0.0..y_max)?;
+        chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
+        for (s, (name, pts)) in series.iter().enumerate() {
+            let c = series_colour(s).mix(0.6);
+            let dots = pts
+                .iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .map(move |&(x, y)| Circle::new((x, y.min(y_max)), 2, c.filled()));
+            chart
+                .draw_series(dots)?
+                .label(*name)
+                .legend(move |(x, y)| Circle::new((x + 5, y), 4, series_colour(s).filled()));
+        }
+        chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.85)).draw()?;
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+/// Polylines per named series on axes from 0 (e.g. mean error against the frame number in the sequence).
+pub fn lines_svg(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(&str, &[(f64, f64)])],
+) -> anyhow::Result<String> {
+    let all = || series.iter().flat_map(|(_, v)| v.iter().copied());
+    let x_max = axis_max(all().map(|p| p.0));
+    let y_max = axis_max(all().map(|p| p.1));
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (720, 380)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 17))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..x_max, 0.0..y_max)?;
+        chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
+        for (s, (name, pts)) in series.iter().enumerate() {
+            let c = series_colour(s);
+            let line: Vec<(f64, f64)> =
+                pts.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+            chart
+                .draw_series(LineSeries::new(line, c.stroke_width(2)))?
+                .label(*name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], c.stroke_width(2)));
+        }
+        chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.85)).draw()?;
+        root.present()?;
+    }
+    Ok(svg)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -65,5 +159,16 @@ mod tests {
         let svg = histogram_svg("errors", "mm", &[("SegICP", &a), ("SegICP-DSR", &b)], 10).unwrap();
         assert!(svg.contains("<svg"));
         assert!(svg.contains("SegICP-DSR"));
+    }
+
+    #[test]
+    fn scatter_and_lines_are_svg_with_every_series() {
+        let a = [(0.0, 1.0), (1.0, 80.0), (2.0, f64::NAN)];
+        let b = [(0.0, 0.5), (2.0, 0.7)];
+        let svg = scatter_svg("e", "frame", "mm", &[("SegICP", &a), ("SegICP-DSR", &b)], Some(50.0)).unwrap();
+        assert!(svg.contains("<svg") && svg.contains("SegICP-DSR"));
+        assert!(svg.matches("<circle").count() >= 4, "one dot per finite point");
+        let svg = lines_svg("e", "frame", "mm", &[("SegICP", &a), ("SegICP-DSR", &b)]).unwrap();
+        assert!(svg.contains("<polyline") && svg.contains("SegICP"));
     }
 }
