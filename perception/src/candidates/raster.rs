@@ -113,7 +113,8 @@ pub struct VisibleSurface {
 
 /// Renders `mesh` from a camera at `t_object_view` (the camera's pose in the object frame; optical convention)
 /// and returns the visible surface points and normals in the object frame, one per covered pixel.
-/// Triangles with a vertex closer than 1 mm to the camera plane are skipped (no near-plane clipping).
+/// Triangles with a vertex closer than 1 mm to the camera plane are skipped (no near-plane clipping), and so are
+/// back faces (the mesh's triangles are CCW seen from outside, as [`scenes::TriMesh`] promises).
 pub fn render_visible(
     mesh: &PreparedMesh,
     t_object_view: &Isometry3<f64>,
@@ -131,6 +132,11 @@ pub fn render_visible(
         let b = pv[tri[1] as usize];
         let c = pv[tri[2] as usize];
         if a.z < NEAR || b.z < NEAR || c.z < NEAR {
+            continue;
+        }
+        // Back faces (outward normal pointing away from the camera at the origin) are never the visible
+        // surface of a consistently oriented mesh: skip them before rasterising (about half the triangles).
+        if (b - a).cross(&(c - a)).dot(&a.coords) >= 0.0 {
             continue;
         }
         let s = |p: &Point3<f64>| (f * p.x / p.z + cx, f * p.y / p.z + cy, 1.0 / p.z);

@@ -2,6 +2,7 @@
 //! correspondences with a distance gate, trimming and robust weights, multi-stage schedules.
 
 mod error;
+mod kdtree;
 mod params;
 mod solve;
 mod target;

@@ -7,8 +7,10 @@ use nalgebra::{
 };
 use rayon::prelude::*;
 
-/// Below this many source points a pass runs on one thread (splitting costs more than it saves).
-const PAR_MIN: usize = 2048;
+/// Below this many source points a pass runs on one thread: splitting a pass of a few thousand points saves
+/// well under a millisecond, while handing it to pool threads costs their wake-up, which on a loaded machine
+/// can exceed the pass itself (SegICP's fine stage, ~2.5k points, ran 2-4x slower split than whole).
+const PAR_MIN: usize = 8192;
 
 /// Inlier statistics of a pose, over the source points.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,8 +34,9 @@ fn correspond(
 ) -> Vec<Option<(u32, f64)>> {
     let one = |s: &Point3<f64>| {
         let p = t_target_source * s;
-        let (j, d2) = if approximate { target.nearest_approx(&p) } else { target.nearest(&p) };
-        (d2 <= max_d2).then_some((j as u32, d2))
+        let hit =
+            if approximate { target.nearest_approx_within(&p, max_d2) } else { target.nearest_within(&p, max_d2) };
+        hit.map(|(j, d2)| (j as u32, d2))
     };
     if source.len() >= PAR_MIN {
         source.par_iter().with_min_len(PAR_MIN / 2).map(one).collect()
@@ -63,7 +66,28 @@ pub fn evaluate(
     t_target_source: &Isometry3<f64>,
     max_correspondence_m: f64,
 ) -> Evaluation {
-    stats(&correspond(source, target, t_target_source, max_correspondence_m * max_correspondence_m, false))
+    let max_d2 = max_correspondence_m * max_correspondence_m;
+    // Counts and sums only: no per-point buffer.
+    let chunk = |pts: &[Point3<f64>]| {
+        let (mut n, mut s) = (0usize, 0.0);
+        for p in pts {
+            if let Some((_, d2)) = target.nearest_within(&(t_target_source * p), max_d2) {
+                n += 1;
+                s += d2;
+            }
+        }
+        (n, s)
+    };
+    let (n, s) = if source.len() >= PAR_MIN {
+        source.par_chunks(PAR_MIN / 2).map(chunk).reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+    } else {
+        chunk(source)
+    };
+    Evaluation {
+        inliers: n,
+        inlier_fraction: if source.is_empty() { 0.0 } else { n as f64 / source.len() as f64 },
+        inlier_rmse_m: if n > 0 { (s / n as f64).sqrt() } else { 0.0 },
+    }
 }
 
 fn check(source: &[Point3<f64>], target: &IcpTarget, params: &IcpParams) -> Result<(), IcpError> {
@@ -192,24 +216,30 @@ impl Sums {
     }
 }
 
-/// One pass without trimming: nearest neighbours and the step's sums together.
+/// One pass without trimming: nearest neighbours and the step's sums together. `hints` holds each source
+/// point's correspondence from the previous pass (`u32::MAX`: none) and is updated; it bounds the exact search.
 fn fused_pass(
     source: &[Point3<f64>],
     target: &IcpTarget,
     t: &Isometry3<f64>,
     c: &Point3<f64>,
     params: &IcpParams,
+    hints: &mut [u32],
 ) -> Sums {
     let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
     let tgt = target.points();
     let normals = target.normals();
-    let chunk = |pts: &[Point3<f64>]| {
+    let chunk = |(pts, hints): (&[Point3<f64>], &mut [u32])| {
         let mut acc = Sums::zero();
-        for s in pts {
+        for (s, hint) in pts.iter().zip(hints.iter_mut()) {
             let p = t * s;
-            let (j, d2) =
-                if params.approximate_nearest { target.nearest_approx(&p) } else { target.nearest(&p) };
-            if d2 <= max_d2 {
+            let hit = if params.approximate_nearest {
+                target.nearest_approx_within(&p, max_d2)
+            } else {
+                target.nearest_within_hinted(&p, max_d2, *hint)
+            };
+            *hint = hit.map_or(u32::MAX, |(j, _)| j as u32);
+            if let Some((j, d2)) = hit {
                 acc.inliers += 1;
                 acc.sum_d2 += d2;
                 let n = normals.map_or_else(Vector3::z, |n| n[j]);
@@ -221,9 +251,13 @@ fn fused_pass(
     if source.len() >= PAR_MIN {
         // Accumulate in place per chunk (moving the ~0.5 kB sums through a fold per point costs more than the
         // arithmetic), then merge the chunks.
-        source.par_chunks(PAR_MIN / 2).map(chunk).reduce(Sums::zero, Sums::merge)
+        source
+            .par_chunks(PAR_MIN / 2)
+            .zip(hints.par_chunks_mut(PAR_MIN / 2))
+            .map(chunk)
+            .reduce(Sums::zero, Sums::merge)
     } else {
-        chunk(source)
+        chunk((source, hints))
     }
 }
 
@@ -279,13 +313,15 @@ pub fn icp(
     let mut iterations = 0;
     let mut converged = false;
     let needed = if params.method == IcpMethod::PointToPlane { 6 } else { 3 };
+    // Last pass's correspondences, one buffer per call (not per iteration).
+    let mut hints = vec![u32::MAX; if params.trim_fraction > 0.0 { 0 } else { source.len() }];
     while iterations < params.max_iterations {
         // Linearise about the moved source centroid, for conditioning.
         let c = t * centroid_source;
         let mut sums = if params.trim_fraction > 0.0 {
             trimmed_pass(source, target, &t, &c, params, needed)
         } else {
-            fused_pass(source, target, &t, &c, params)
+            fused_pass(source, target, &t, &c, params, &mut hints)
         };
         let ev = sums.evaluation(source.len());
         // Approximate passes do not give exact metrics, so they are never reported.

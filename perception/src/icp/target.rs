@@ -1,19 +1,15 @@
 //! An ICP target: points, optional normals and a kd-tree built once and reused by every registration against it.
 
+use super::kdtree::KdTree3;
 use super::IcpError;
-use kiddo::{Eytzinger, FlatVec, KdTree, SquaredEuclidean};
 use nalgebra::{Point3, Vector3};
 
-/// The kd-tree layout: kiddo's Eytzinger stems over flat leaves of 16 points (measured here about 1.2-1.5x
-/// faster per query than the default 32-point arena leaves for 2k-150k surface points).
-type Tree = KdTree<f64, u32, Eytzinger, FlatVec<f64, u32, 3, 16>, 3, 16>;
-
-/// Target cloud of ICP with its kd-tree (kiddo, immutable). Build it once per target and reuse it across
+/// Target cloud of ICP with its kd-tree (static, gated exact search: [`IcpTarget::nearest_within`]). Build it once per target and reuse it across
 /// candidates and frames; it is `Sync`, so many registrations can share it from several threads.
 pub struct IcpTarget {
     points: Vec<Point3<f64>>,
     normals: Option<Vec<Vector3<f64>>>,
-    tree: Tree,
+    tree: KdTree3,
 }
 
 impl std::fmt::Debug for IcpTarget {
@@ -43,11 +39,14 @@ impl IcpTarget {
             }
         }
         let arrays: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
-        let tree = Tree::new_from_slice(&arrays).map_err(|_| IcpError::InvalidParameter {
-            name: "target",
-            value: points.len() as f64,
-            why: "kd-tree build failed",
-        })?;
+        if points.len() > u32::MAX as usize {
+            return Err(IcpError::InvalidParameter {
+                name: "target",
+                value: points.len() as f64,
+                why: "more than 2^32 - 1 points",
+            });
+        }
+        let tree = KdTree3::new(&arrays);
         Ok(Self { points, normals, tree })
     }
 
@@ -74,16 +73,48 @@ impl IcpTarget {
     /// Index of and squared distance (m²) to the nearest target point.
     #[inline]
     pub fn nearest(&self, p: &Point3<f64>) -> (usize, f64) {
-        let r = self.tree.query(&[p.x, p.y, p.z]).nearest_one::<SquaredEuclidean<f64>>().execute();
-        (r.item as usize, r.distance)
+        // A non-empty tree always has a nearest point at an infinite gate.
+        self.tree.nearest_within(&[p.x, p.y, p.z], f64::INFINITY).unwrap_or((0, f64::INFINITY))
+    }
+
+    /// The nearest target point when it is at most `sqrt(max_d2)` metres away: index and squared distance
+    /// (m²). Exact; the gate bounds the search, so points far from the target are cheap.
+    #[inline]
+    pub fn nearest_within(&self, p: &Point3<f64>, max_d2: f64) -> Option<(usize, f64)> {
+        self.tree.nearest_within(&[p.x, p.y, p.z], max_d2)
+    }
+
+    /// [`IcpTarget::nearest_within`] with a hint: `hint` is a target index believed close to `p` (the previous
+    /// ICP iteration's correspondence; `u32::MAX` for none). Its distance bounds the search, which makes it
+    /// several times cheaper once the pose has nearly converged; the distance found is the same.
+    #[inline]
+    pub fn nearest_within_hinted(&self, p: &Point3<f64>, max_d2: f64, hint: u32) -> Option<(usize, f64)> {
+        let q = [p.x, p.y, p.z];
+        let start = match self.points.get(hint as usize) {
+            Some(h) => {
+                let d = (h - p).norm_squared();
+                if d <= max_d2 {
+                    (hint as usize, d)
+                } else {
+                    (usize::MAX, max_d2)
+                }
+            }
+            None => (usize::MAX, max_d2),
+        };
+        self.tree.nearest_from(&q, start)
     }
 
     /// Approximate nearest target point (kd-tree descent to one leaf, no backtracking): index and squared
     /// distance (m²). Several times cheaper; the point returned may not be the nearest near leaf borders.
     #[inline]
     pub fn nearest_approx(&self, p: &Point3<f64>) -> (usize, f64) {
-        let r = self.tree.query(&[p.x, p.y, p.z]).nearest_one::<SquaredEuclidean<f64>>().approx().execute();
-        (r.item as usize, r.distance)
+        self.tree.nearest_approx_within(&[p.x, p.y, p.z], f64::INFINITY).unwrap_or((0, f64::INFINITY))
+    }
+
+    /// [`IcpTarget::nearest_approx`] within a gate of `sqrt(max_d2)` metres.
+    #[inline]
+    pub fn nearest_approx_within(&self, p: &Point3<f64>, max_d2: f64) -> Option<(usize, f64)> {
+        self.tree.nearest_approx_within(&[p.x, p.y, p.z], max_d2)
     }
 }
 

@@ -9,12 +9,12 @@
 //! building the target kd-tree, as Open3D does inside every call. Every cloud can be exported as PLY (with the
 //! initial pose as a 4x4 text file) so the peers' `icp_on_ply.py` runs on the very same data.
 
-use super::{ObjectModel, PoseEstimate, RegistrationError, SegIcp, Symmetry};
+use super::{ObjectModel, PoseEstimate, RegistrationError, SegIcp, StageTimings, Symmetry};
 use crate::candidates::{
     look_at_rotation, render_visible, sample_surface, CandidateParams, PreparedMesh, ViewCamera,
 };
 use crate::cloud::{write_ply_file, PointCloud};
-use crate::icp::{icp, IcpMethod, IcpParams, IcpTarget, RobustKernel};
+use crate::icp::{icp, IcpError, IcpMethod, IcpParams, IcpResult, IcpTarget, RobustKernel};
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -69,6 +69,8 @@ pub struct IcpBenchRow {
     /// Open3D's figure for the same protocol and sizes from `../shared/peers/RESULTS.md` (their part mesh, this
     /// machine), milliseconds, when there is one.
     pub open3d_ms: Option<f64>,
+    /// Median stage timings, for the single-frame estimate rows.
+    pub stages: Option<StageTimings>,
 }
 
 impl IcpBenchRow {
@@ -85,6 +87,13 @@ pub struct IcpBenchTable {
     pub rows: Vec<IcpBenchRow>,
     /// Rayon threads used.
     pub threads: usize,
+    /// Synthetic frames of the single-frame estimate rows.
+    pub frames: usize,
+    /// Building the engine's candidate set once (render every view, kd-trees), ms; every estimate after that
+    /// reuses it (the per-frame cost of cached candidates is nil).
+    pub engine_build_ms: f64,
+    /// Median cold estimate time / median warm-started (pruned) estimate time.
+    pub pruning_speedup: Option<f64>,
 }
 
 impl IcpBenchTable {
@@ -113,6 +122,36 @@ impl IcpBenchTable {
                 sp
             ));
         }
+        let staged: Vec<&IcpBenchRow> = self.rows.iter().filter(|r| r.stages.is_some()).collect();
+        if !staged.is_empty() {
+            s.push_str(
+                "\n| estimate | preprocess | init | coarse ICP | refine (wall) | render* | fine ICP* | selection* | total |\n\
+                 | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+            );
+            for r in staged {
+                let t = r.stages.unwrap_or_default();
+                s.push_str(&format!(
+                    "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
+                    r.method,
+                    t.preprocess_ms,
+                    t.init_ms,
+                    t.coarse_ms,
+                    t.refine_ms,
+                    t.render_ms,
+                    t.fine_icp_ms,
+                    t.selection_ms,
+                    t.total_ms
+                ));
+            }
+            s.push_str("\n(ms, medians over frames; * summed over the hypotheses refined in parallel)\n");
+        }
+        if let Some(x) = self.pruning_speedup {
+            s.push_str(&format!("\npruning / warm start: {x:.2}x faster than cold (medians, same frames)\n"));
+        }
+        s.push_str(&format!(
+            "engine candidates: built once in {:.1} ms, then cached (reused by every frame)\n",
+            self.engine_build_ms
+        ));
         s
     }
 }
@@ -261,9 +300,31 @@ pub fn case_crop_vs_candidate(model: &ObjectModel, mesh: &PreparedMesh, rng: &mu
     IcpCase { source, target_points: cand.points, target_normals: cand.normals, init: off * truth, truth }
 }
 
-fn export(dir: &Path, case: &str, t: &Trial) -> Result<(), RegistrationError> {
-    // File names without spaces or '>' (the case "150k scene -> 5k model" becomes "150k_scene_to_5k_model").
-    let case = &case.replace(" -> ", "_to_").replace(' ', "_");
+/// The PLY files of one exported case.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ExportedCase {
+    /// Source cloud (points only).
+    pub source: PathBuf,
+    /// Target cloud with normals.
+    pub target: PathBuf,
+    /// Initial `t_target_source`, a 4x4 row-major text matrix.
+    pub init: PathBuf,
+}
+
+/// A case name as a file stem: no spaces or '>' ("150k scene -> 5k model" becomes "150k_scene_to_5k_model").
+pub fn case_file_stem(case: &str) -> String {
+    case.replace(" -> ", "_to_").replace(' ', "_")
+}
+
+/// Writes `t` as `<dir>/<stem>_source.ply`, `<stem>_target.ply` (with normals) and `<stem>_init.txt`, the
+/// inputs of the peers' `icp_on_ply.py`.
+pub fn export_case(dir: &Path, case: &str, t: &IcpCase) -> Result<ExportedCase, RegistrationError> {
+    let case = &case_file_stem(case);
+    let files = ExportedCase {
+        source: dir.join(format!("{case}_source.ply")),
+        target: dir.join(format!("{case}_target.ply")),
+        init: dir.join(format!("{case}_init.txt")),
+    };
     let io = |e: crate::cloud::CloudError| RegistrationError::InvalidParameter {
         name: "export_dir",
         value: 0.0,
@@ -271,19 +332,51 @@ fn export(dir: &Path, case: &str, t: &Trial) -> Result<(), RegistrationError> {
     };
     std::fs::create_dir_all(dir)
         .map_err(|e| io(crate::cloud::CloudError::Io { path: dir.display().to_string(), source: e }))?;
-    write_ply_file(&PointCloud::from_points(t.source.clone()), &dir.join(format!("{case}_source.ply")))
-        .map_err(io)?;
+    write_ply_file(&PointCloud::from_points(t.source.clone()), &files.source).map_err(io)?;
     let target = PointCloud {
         normals: Some(t.target_normals.clone()),
         ..PointCloud::from_points(t.target_points.clone())
     };
-    write_ply_file(&target, &dir.join(format!("{case}_target.ply"))).map_err(io)?;
+    write_ply_file(&target, &files.target).map_err(io)?;
     let m = t.init.to_homogeneous();
     let text: String =
         (0..4).map(|r| format!("{} {} {} {}\n", m[(r, 0)], m[(r, 1)], m[(r, 2)], m[(r, 3)])).collect();
-    let path = dir.join(format!("{case}_init.txt"));
-    std::fs::write(&path, text)
-        .map_err(|e| io(crate::cloud::CloudError::Io { path: path.display().to_string(), source: e }))
+    std::fs::write(&files.init, text).map_err(|e| {
+        io(crate::cloud::CloudError::Io { path: files.init.display().to_string(), source: e })
+    })?;
+    Ok(files)
+}
+
+/// The peer protocol's ICP parameters (`bench_icp.py`, Open3D's `registration_icp` defaults): `method`, 2 cm
+/// gate, at most 50 iterations, stop when the inlier fraction and the inlier RMSE both change by less than
+/// 1e-6, no step test, no trimming, plain least squares, exact nearest neighbours.
+pub fn peer_icp_params(method: IcpMethod) -> IcpParams {
+    IcpParams {
+        method,
+        max_correspondence_m: 0.02,
+        max_iterations: 50,
+        min_fraction_change: 1e-6,
+        min_rmse_change_m: 1e-6,
+        min_step_m: 0.0,
+        min_step_rad: 0.0,
+        trim_fraction: 0.0,
+        robust: RobustKernel::None,
+        approximate_nearest: false,
+    }
+}
+
+/// One registration of `case` with the peer parameters of `method`, timed the way Open3D is: the target's
+/// kd-tree is built inside the call. Returns (milliseconds, result).
+pub fn register_case(case: &IcpCase, method: IcpMethod) -> Result<(f64, IcpResult), IcpError> {
+    let t0 = Instant::now();
+    let target = IcpTarget::new(case.target_points.clone(), Some(case.target_normals.clone()))?;
+    let r = icp(&case.source, &target, &case.init, &peer_icp_params(method))?;
+    Ok((t0.elapsed().as_secs_f64() * 1e3, r))
+}
+
+/// (rotation error degrees, translation error millimetres) of an ICP result `t` against the case's truth.
+pub fn case_error(case: &IcpCase, t: &Isometry3<f64>) -> (f64, f64) {
+    err(t, &case.truth)
 }
 
 fn run_icp_case(
@@ -293,31 +386,14 @@ fn run_icp_case(
     export_dir: Option<&Path>,
 ) -> Result<Vec<IcpBenchRow>, RegistrationError> {
     if let (Some(dir), Some(t)) = (export_dir, trials.first()) {
-        export(dir, case, t)?;
+        export_case(dir, case, t)?;
     }
     let mut rows = Vec::new();
     for &(method, open3d_ms) in methods {
-        let params = IcpParams {
-            method,
-            max_correspondence_m: 0.02,
-            max_iterations: 50,
-            min_fraction_change: 1e-6,
-            min_rmse_change_m: 1e-6,
-            min_step_m: 0.0,
-            min_step_rad: 0.0,
-            trim_fraction: 0.0,
-            robust: RobustKernel::None,
-            approximate_nearest: false,
-        };
         let (mut ms, mut it, mut re, mut te) = (vec![], vec![], vec![], vec![]);
         for (k, t) in trials.iter().enumerate() {
-            let run = || -> Result<_, RegistrationError> {
-                let t0 = Instant::now();
-                let target = IcpTarget::new(t.target_points.clone(), Some(t.target_normals.clone()))
-                    .map_err(|source| RegistrationError::Icp { object: case.into(), source })?;
-                let r = icp(&t.source, &target, &t.init, &params)
-                    .map_err(|source| RegistrationError::Icp { object: case.into(), source })?;
-                Ok((t0.elapsed().as_secs_f64() * 1e3, r))
+            let run = || {
+                register_case(t, method).map_err(|source| RegistrationError::Icp { object: case.into(), source })
             };
             if k == 0 {
                 run()?; // warm-up (page faults, thread pool)
@@ -341,6 +417,7 @@ fn run_icp_case(
             trans_err_mm_median: median(&mut te.clone()),
             trans_err_mm_max: max(&te),
             open3d_ms,
+            stages: None,
         });
     }
     Ok(rows)
@@ -386,114 +463,152 @@ pub fn synthetic_engine_crop(rng: &mut ChaCha8Rng, mesh: &PreparedMesh) -> (Poin
     (PointCloud::from_points(points), t_camera_object)
 }
 
-/// Runs every case and returns the table. The two peer-protocol cases use [`peer_part_mesh`], the others the
-/// engine. Cases:
-/// - `20k resampled`: scene (independent 20k-point surface sample, moved, noisy, cropped to ~14k) -> 20k-point
-///   model with normals; point-to-plane and point-to-point (Open3D: 43.0 / 138.1 ms).
-/// - `20k crop vs candidate`: a ~20k-point noisy view of the engine -> the engine's visible surface rendered at
-///   the true view (a candidate at 2 mm spacing); start 5° / 2 cm off.
-/// - `150k scene -> 5k model`: 150k scene points after the crop -> 5k-point model (Open3D: 279.8 / 884.7 ms).
-/// - `single-frame estimate`: the full SegICP estimate on a synthetic engine view, cold and with the previous
-///   estimate (pruning).
-pub fn run_icp_bench(params: &IcpBenchParams) -> Result<IcpBenchTable, RegistrationError> {
-    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
-    let engine = ObjectKind::Engine.mesh();
-    let mesh = PreparedMesh::new("engine", &engine)
-        .map_err(|source| RegistrationError::Model { object: "engine".into(), source })?;
-    let export_dir = params.export_dir.as_deref();
-    let trials = params.trials.max(1);
-    let mut rows = Vec::new();
+/// The clouds of every case, built once (seeded): what [`run_icp_bench`] times and what the criterion bench
+/// (`perception/benches/icp.rs`) and `dsr bench icp` reuse.
+pub struct IcpBenchCases {
+    /// `20k resampled` (peer part): scene (independent 20k-point surface sample, moved, noisy, cropped to ~14k)
+    /// -> 20k-point model with normals.
+    pub resampled_20k: Vec<IcpCase>,
+    /// `20k crop vs candidate`: a ~20k-point noisy view of the engine -> the engine's visible surface rendered at
+    /// the true view (2 mm spacing), start 5° / 2 cm off.
+    pub crop_vs_candidate: Vec<IcpCase>,
+    /// `150k scene -> 5k model` (peer part): 150k scene points after the crop -> 5k-point model.
+    pub scene_150k: Vec<IcpCase>,
+    /// The engine model with its cached candidates.
+    pub engine: ObjectModel,
+    /// Wall time of building `engine` (mesh preparation + rendering every candidate + their kd-trees), ms.
+    pub engine_build_ms: f64,
+    /// Synthetic engine crops for the single-frame estimate, with the true `t_camera_object`.
+    pub frames: Vec<(PointCloud, Isometry3<f64>)>,
+}
 
-    let part = PreparedMesh::new("peer part", &peer_part_mesh())
-        .map_err(|source| RegistrationError::Model { object: "peer part".into(), source })?;
-
-    // 20k resampled.
-    let m20 = sample_surface(&part, 20_000, params.seed ^ 1);
-    let t20: Vec<Trial> =
-        (0..trials).map(|i| case_20k_resampled(&part, &m20, &mut rng, params.seed, i)).collect();
-    rows.extend(run_icp_case(
+/// Case names with the ICP variants timed on them and Open3D's RESULTS.md figure for each (when the peers have
+/// the same protocol and sizes).
+pub const ICP_CASES: [(&str, [(IcpMethod, Option<f64>); 2]); 3] = [
+    (
         "20k resampled",
-        &t20,
-        &[
-            (IcpMethod::PointToPlane, Some(O3D_20K_P2PLANE_MS)),
-            (IcpMethod::PointToPoint, Some(O3D_20K_P2P_MS)),
-        ],
-        export_dir,
-    )?);
-    drop(t20);
-
-    // 20k crop vs candidate.
-    let model = ObjectModel::new(
-        "engine",
-        ObjectKind::Engine.class(),
-        &engine,
-        Symmetry::None,
-        &CandidateParams::default(),
-    )?;
-    let tc: Vec<Trial> = (0..trials).map(|_| case_crop_vs_candidate(&model, &mesh, &mut rng)).collect();
-    rows.extend(run_icp_case(
-        "20k crop vs candidate",
-        &tc,
-        &[(IcpMethod::PointToPlane, None), (IcpMethod::PointToPoint, None)],
-        export_dir,
-    )?);
-    drop(tc);
-
-    // 150k scene -> 5k model.
-    let m5 = sample_surface(&part, 5_000, params.seed ^ 2);
-    let t150: Vec<Trial> =
-        (0..trials).map(|i| case_150k_scene(&part, &m5, &mut rng, params.seed, i)).collect();
-    rows.extend(run_icp_case(
+        [(IcpMethod::PointToPlane, Some(O3D_20K_P2PLANE_MS)), (IcpMethod::PointToPoint, Some(O3D_20K_P2P_MS))],
+    ),
+    ("20k crop vs candidate", [(IcpMethod::PointToPlane, None), (IcpMethod::PointToPoint, None)]),
+    (
         "150k scene -> 5k model",
-        &t150,
-        &[
-            (IcpMethod::PointToPlane, Some(O3D_150K_P2PLANE_MS)),
-            (IcpMethod::PointToPoint, Some(O3D_150K_P2P_MS)),
-        ],
-        export_dir,
-    )?);
-    drop(t150);
+        [(IcpMethod::PointToPlane, Some(O3D_150K_P2PLANE_MS)), (IcpMethod::PointToPoint, Some(O3D_150K_P2P_MS))],
+    ),
+];
 
-    // Full single-frame estimate, cold and pruned around the previous estimate.
-    let est = SegIcp::default();
-    let frames: Vec<(PointCloud, Isometry3<f64>)> =
-        (0..params.frames.max(1)).map(|_| synthetic_engine_crop(&mut rng, &mesh)).collect();
-    for pruned in [false, true] {
-        let (mut ms, mut re, mut te) = (vec![], vec![], vec![]);
-        for (k, (crop, truth)) in frames.iter().enumerate() {
-            // The previous estimate: the truth nudged by 1 mm / 0.5°, as from the last frame of a slow sequence.
-            let prev = PoseEstimate::oracle(
-                "engine",
-                ObjectKind::Engine.class(),
-                random_pose(&mut rng, 0.5, 0.001) * truth,
-            );
-            let go = || {
-                let t0 = Instant::now();
-                let e = est.estimate(crop, &model, if pruned { Some(&prev) } else { None })?;
-                Ok::<_, RegistrationError>((t0.elapsed().as_secs_f64() * 1e3, e))
-            };
-            if k == 0 {
-                go()?;
-            }
-            let (dt, e) = go()?;
-            let (dr, dtr) = err(&e.t_cloud_object, truth);
-            ms.push(dt);
-            re.push(dr);
-            te.push(dtr);
+impl IcpBenchCases {
+    /// Builds `trials` trials of each ICP case and `frames` single-frame crops from `seed`.
+    pub fn build(trials: usize, frames: usize, seed: u64) -> Result<Self, RegistrationError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let model_err = |object: &str| {
+            let object = object.to_string();
+            move |source| RegistrationError::Model { object: object.clone(), source }
+        };
+        let engine_mesh = ObjectKind::Engine.mesh();
+        let mesh = PreparedMesh::new("engine", &engine_mesh).map_err(model_err("engine"))?;
+        let part = PreparedMesh::new("peer part", &peer_part_mesh()).map_err(model_err("peer part"))?;
+        let trials = trials.max(1);
+        let m20 = sample_surface(&part, 20_000, seed ^ 1);
+        let resampled_20k = (0..trials).map(|i| case_20k_resampled(&part, &m20, &mut rng, seed, i)).collect();
+        let t0 = Instant::now();
+        let engine = ObjectModel::new(
+            "engine",
+            ObjectKind::Engine.class(),
+            &engine_mesh,
+            Symmetry::None,
+            &CandidateParams::default(),
+        )?;
+        let engine_build_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let crop_vs_candidate = (0..trials).map(|_| case_crop_vs_candidate(&engine, &mesh, &mut rng)).collect();
+        let m5 = sample_surface(&part, 5_000, seed ^ 2);
+        let scene_150k = (0..trials).map(|i| case_150k_scene(&part, &m5, &mut rng, seed, i)).collect();
+        let frames = (0..frames.max(1)).map(|_| synthetic_engine_crop(&mut rng, &mesh)).collect();
+        Ok(Self { resampled_20k, crop_vs_candidate, scene_150k, engine, engine_build_ms, frames })
+    }
+
+    /// The trials of the case named `name` (one of [`ICP_CASES`]).
+    pub fn case(&self, name: &str) -> Option<&[IcpCase]> {
+        match name {
+            "20k resampled" => Some(&self.resampled_20k),
+            "20k crop vs candidate" => Some(&self.crop_vs_candidate),
+            "150k scene -> 5k model" => Some(&self.scene_150k),
+            _ => None,
         }
+    }
+}
+
+/// Medians of stage timings over several estimates.
+pub fn median_timings(all: &[StageTimings]) -> StageTimings {
+    let m = |f: fn(&StageTimings) -> f64| median(&mut all.iter().map(f).collect::<Vec<_>>());
+    StageTimings {
+        preprocess_ms: m(|t| t.preprocess_ms),
+        init_ms: m(|t| t.init_ms),
+        coarse_ms: m(|t| t.coarse_ms),
+        refine_ms: m(|t| t.refine_ms),
+        render_ms: m(|t| t.render_ms),
+        fine_icp_ms: m(|t| t.fine_icp_ms),
+        selection_ms: m(|t| t.selection_ms),
+        total_ms: m(|t| t.total_ms),
+    }
+}
+
+/// Runs every case and returns the table. The two peer-protocol cases use [`peer_part_mesh`], the others the
+/// engine ([`IcpBenchCases`] describes them; Open3D's figures: 43.0 / 138.1 ms for `20k resampled`, 279.8 /
+/// 884.7 ms for `150k scene -> 5k model`). Then the full SegICP estimate on synthetic engine views, cold and
+/// warm-started from the previous estimate (the truth nudged by 1 mm / 0.5°, as from the last frame of a slow
+/// sequence), run alternately frame by frame so that machine load hits both alike.
+pub fn run_icp_bench(params: &IcpBenchParams) -> Result<IcpBenchTable, RegistrationError> {
+    let cases = IcpBenchCases::build(params.trials, params.frames, params.seed)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed ^ 0x5eed);
+    let mut rows = Vec::new();
+    for (name, methods) in ICP_CASES {
+        let trials = cases.case(name).unwrap_or_default();
+        rows.extend(run_icp_case(name, trials, &methods, params.export_dir.as_deref())?);
+    }
+
+    let est = SegIcp::default();
+    let model = &cases.engine;
+    let n = cases.frames.len();
+    let (mut ms, mut re, mut te, mut st) = ([vec![], vec![]], [vec![], vec![]], [vec![], vec![]], [vec![], vec![]]);
+    for (k, (crop, truth)) in cases.frames.iter().enumerate() {
+        let prev =
+            PoseEstimate::oracle("engine", ObjectKind::Engine.class(), random_pose(&mut rng, 0.5, 0.001) * truth);
+        for (slot, previous) in [None, Some(&prev)].into_iter().enumerate() {
+            if k == 0 {
+                est.estimate(crop, model, previous)?; // warm-up
+            }
+            let t0 = Instant::now();
+            let e = est.estimate(crop, model, previous)?;
+            ms[slot].push(t0.elapsed().as_secs_f64() * 1e3);
+            let (dr, dtr) = err(&e.t_cloud_object, truth);
+            re[slot].push(dr);
+            te[slot].push(dtr);
+            st[slot].push(e.diagnostics.timings);
+        }
+    }
+    for slot in 0..2 {
         rows.push(IcpBenchRow {
             case: "single-frame estimate (engine)".into(),
-            method: if pruned { "SegICP, pruned (previous)".into() } else { "SegICP, cold".into() },
-            source_points: frames.first().map_or(0, |f| f.0.len()),
+            method: if slot == 1 { "SegICP, warm (previous)".into() } else { "SegICP, cold".into() },
+            source_points: cases.frames.first().map_or(0, |f| f.0.len()),
             target_points: model.candidates().len(),
-            median_ms: median(&mut ms),
+            median_ms: median(&mut ms[slot]),
             iterations_median: 0.0,
-            rot_err_deg_median: median(&mut re.clone()),
-            rot_err_deg_max: max(&re),
-            trans_err_mm_median: median(&mut te.clone()),
-            trans_err_mm_max: max(&te),
+            rot_err_deg_median: median(&mut re[slot].clone()),
+            rot_err_deg_max: max(&re[slot]),
+            trans_err_mm_median: median(&mut te[slot].clone()),
+            trans_err_mm_max: max(&te[slot]),
             open3d_ms: None,
+            stages: Some(median_timings(&st[slot])),
         });
     }
-    Ok(IcpBenchTable { rows, threads: rayon::current_num_threads() })
+    let k = rows.len();
+    let pruning_speedup = Some(rows[k - 2].median_ms / rows[k - 1].median_ms);
+    Ok(IcpBenchTable {
+        rows,
+        threads: rayon::current_num_threads(),
+        frames: n,
+        engine_build_ms: cases.engine_build_ms,
+        pruning_speedup,
+    })
 }

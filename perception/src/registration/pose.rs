@@ -39,8 +39,15 @@ pub struct StageTimings {
     pub init_ms: f64,
     /// Coarse ICP over all kept candidates.
     pub coarse_ms: f64,
-    /// Renders at the hypotheses, fine ICP and the selection metric.
+    /// Renders at the hypotheses, fine ICP and the selection metric (wall time; hypotheses run in parallel).
     pub refine_ms: f64,
+    /// Of `refine_ms`: model renders at the hypotheses' poses, summed over hypotheses (CPU time).
+    pub render_ms: f64,
+    /// Of `refine_ms`: fine ICP (kd-trees of the renders included), summed over hypotheses (CPU time).
+    pub fine_icp_ms: f64,
+    /// Of `refine_ms`: the selection metric (model-to-scene and scene-to-model inliers), summed over hypotheses
+    /// (CPU time).
+    pub selection_ms: f64,
     /// Whole call.
     pub total_ms: f64,
 }
@@ -66,6 +73,9 @@ pub struct EstimateDiagnostics {
     pub hypotheses_refined: usize,
     /// True when pruning fell back to the full set (previous estimate too far from the crop).
     pub prune_fallback: bool,
+    /// True when the previous estimate, refined alone, scored well enough to be accepted without registering
+    /// any candidate (the warm-start early exit, [`crate::registration::PruneParams::accept_score`]).
+    pub warm_accepted: bool,
     /// Index of the candidate that won, `None` when the previous estimate's seed won.
     pub chosen_candidate: Option<usize>,
     /// View of the winning candidate.

@@ -14,6 +14,12 @@ use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// Pruning of candidates around the previous estimate (the paper reports a 2-3x speed-up).
+///
+/// With a previous estimate the estimator first refines that pose alone (render at it, fine ICP, selection
+/// metric). When it scores at least [`PruneParams::accept_score`] (or, for an estimated previous pose,
+/// [`PruneParams::accept_ratio`] of its own score), it is returned without registering any candidate: the
+/// warm-start early exit. Otherwise only candidates near the previous pose are registered (the paper's pruning),
+/// and the full set when none is near.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PruneParams {
     /// Prune at all when a previous estimate is given.
@@ -26,12 +32,40 @@ pub struct PruneParams {
     pub max_translation_m: f64,
     /// Hypotheses refined from the coarse stage when pruning, besides the previous estimate itself.
     pub refine_count: usize,
+    /// Accept the refined previous estimate without trying candidates when its selection score
+    /// (model x scene inlier fraction at τ) is at least this. Above 1 disables the early exit.
+    pub accept_score: f64,
+    /// ... or when the previous estimate was itself estimated (not an oracle) and the refined score is at least
+    /// this fraction of its score (tracking an object that is partly occluded, whose score stays below
+    /// `accept_score` in every frame), with a floor of `accept_floor`.
+    pub accept_ratio: f64,
+    /// Lowest score the relative test accepts.
+    pub accept_floor: f64,
 }
 
 impl Default for PruneParams {
-    /// Enabled, 40°, 0.10 m, refine 1 coarse hypothesis besides the previous estimate.
+    /// Enabled, 40°, 0.10 m, refine 1 coarse hypothesis besides the previous estimate; early exit at a score of
+    /// 0.85, or 97 % of an estimated previous score (not below 0.5).
     fn default() -> Self {
-        Self { enabled: true, max_rotation_deg: 40.0, max_translation_m: 0.10, refine_count: 1 }
+        Self {
+            enabled: true,
+            max_rotation_deg: 40.0,
+            max_translation_m: 0.10,
+            refine_count: 1,
+            accept_score: 0.85,
+            accept_ratio: 0.97,
+            accept_floor: 0.5,
+        }
+    }
+}
+
+impl PruneParams {
+    /// True when a refined previous estimate with `score` is accepted as it is (see the fields).
+    pub fn accepts(&self, score: f64, previous: &PoseEstimate) -> bool {
+        score >= self.accept_score
+            || (previous.source == PoseSource::Estimated
+                && score >= self.accept_floor
+                && score >= self.accept_ratio * previous.metric.score)
     }
 }
 
@@ -216,20 +250,57 @@ impl SegIcp {
             None => crop,
         };
         diag.crop_points_kept = crop.len();
-        let coarse_src = stride_cap(
-            voxel_downsample(crop, p.coarse_voxel_m).map_err(cloud_err)?.points,
-            p.coarse_max_points,
-        );
         let fine_all = voxel_downsample(crop, p.fine_voxel_m).map_err(cloud_err)?.points;
         // The selection metric looks up model points in every fine voxel centre; ICP uses a capped subset.
         let fine_scene = IcpTarget::new(fine_all.clone(), None).map_err(icp_err)?;
         let fine_src = stride_cap(fine_all, p.fine_max_points);
-        diag.coarse_points = coarse_src.len();
         diag.fine_points = fine_src.len();
+        let viewpoint = crop.viewpoint;
+        let mut preprocess_ms = ms(t0);
+
+        // Warm start: the previous estimate refined alone, returned at once when it scores well.
+        let prune = previous.filter(|_| p.prune.enabled);
+        let mut times = RefineTimes::default();
+        let mut warm: Option<Refined> = None;
+        let mut warm_ms = 0.0;
+        if let Some(prev) = prune {
+            let t0 = Instant::now();
+            let h =
+                Hypothesis { candidate: None, t_cloud_object: prev.t_cloud_object, score: 0.0, iterations: 0 };
+            let (r, t) = self.refine(&h, object, &fine_src, &fine_scene, &viewpoint).map_err(icp_err)?;
+            times.add(&t);
+            warm_ms = ms(t0);
+            if let Some(r) = r {
+                if p.prune.accepts(r.metric.score, prev) {
+                    diag.warm_accepted = true;
+                    diag.candidates_total = object.candidates().len();
+                    diag.candidates_pruned = diag.candidates_total;
+                    diag.hypotheses_refined = 1;
+                    let timings = StageTimings {
+                        preprocess_ms,
+                        refine_ms: warm_ms,
+                        render_ms: times.render_ms,
+                        fine_icp_ms: times.icp_ms,
+                        selection_ms: times.selection_ms,
+                        total_ms: ms(t_all),
+                        ..Default::default()
+                    };
+                    return Ok(finish(object, &r, 0.0, diag, timings));
+                }
+                warm = Some(r);
+            }
+        }
+
+        // The coarse copy of the crop (not needed by the early exit).
+        let t0 = Instant::now();
+        let coarse_src = stride_cap(
+            voxel_downsample(crop, p.coarse_voxel_m).map_err(cloud_err)?.points,
+            p.coarse_max_points,
+        );
+        diag.coarse_points = coarse_src.len();
         let coarse_scene = IcpTarget::new(coarse_src.clone(), None).map_err(icp_err)?;
         let centroid = crop.centroid().ok_or_else(|| RegistrationError::EmptyCrop { object: name() })?;
-        let viewpoint = crop.viewpoint;
-        let preprocess_ms = ms(t0);
+        preprocess_ms += ms(t0);
 
         // Initial poses and pruning.
         let t0 = Instant::now();
@@ -239,7 +310,7 @@ impl SegIcp {
             cands.iter().map(|c| initial_pose(c, &centroid, &viewpoint)).collect();
         let mut chosen: Vec<usize> = (0..cands.len()).collect();
         let mut refine_count = p.refine_count;
-        if let (Some(prev), true) = (previous, p.prune.enabled) {
+        if let Some(prev) = prune {
             let near: Vec<usize> = chosen
                 .iter()
                 .copied()
@@ -300,22 +371,16 @@ impl SegIcp {
             hyps = hyps.par_iter().map(|h| run(h, rest)).collect::<Result<_, _>>().map_err(icp_err)?;
         }
         hyps.sort_by(by_score);
+        // The refined previous estimate (when there is one) counts as already chosen: coarse hypotheses at
+        // the same pose are not refined again.
         let mut refine: Vec<Hypothesis> = Vec::new();
-        if let (Some(prev), true) = (previous, p.prune.enabled) {
-            refine.push(Hypothesis {
-                candidate: None,
-                t_cloud_object: prev.t_cloud_object,
-                score: 0.0,
-                iterations: 0,
-            });
-        }
-        let limit = refine.len() + refine_count.max(1);
+        let seeds: Vec<Hypothesis> = warm.iter().map(|w| w.hyp).collect();
         let best_score = hyps.first().map_or(0.0, |h| h.score);
         for (k, h) in hyps.iter().enumerate() {
-            if refine.len() >= limit || (k > 0 && h.score < p.refine_score_ratio * best_score) {
+            if refine.len() >= refine_count.max(1) || (k > 0 && h.score < p.refine_score_ratio * best_score) {
                 break;
             }
-            let distinct = refine.iter().all(|o| {
+            let distinct = refine.iter().chain(&seeds).all(|o| {
                 let e = pose_error(&h.t_cloud_object, &o.t_cloud_object, &object.symmetry);
                 e.translation_mm > 10.0 || e.rotation_deg > 5.0
             });
@@ -327,14 +392,17 @@ impl SegIcp {
 
         // Refine each hypothesis at its own view, then select.
         let t0 = Instant::now();
-        let refined: Vec<Refined> = refine
+        let mut refined: Vec<Refined> = Vec::with_capacity(refine.len() + 1);
+        for (r, t) in refine
             .par_iter()
             .map(|h| self.refine(h, object, &fine_src, &fine_scene, &viewpoint))
-            .collect::<Result<Vec<Option<Refined>>, _>>()
+            .collect::<Result<Vec<_>, _>>()
             .map_err(icp_err)?
-            .into_iter()
-            .flatten()
-            .collect();
+        {
+            times.add(&t);
+            refined.extend(r);
+        }
+        refined.extend(warm);
         diag.hypotheses_refined = refined.len();
         let mut order: Vec<&Refined> = refined.iter().collect();
         order.sort_by(|a, b| {
@@ -344,23 +412,19 @@ impl SegIcp {
                 .then(a.metric.model_inlier_rmse_m.total_cmp(&b.metric.model_inlier_rmse_m))
         });
         let best = *order.first().ok_or_else(|| RegistrationError::NoHypothesis { object: name() })?;
-        diag.runner_up_score = order.get(1).map_or(0.0, |r| r.metric.score);
-        let refine_ms = ms(t0);
-
-        diag.chosen_candidate = best.hyp.candidate;
-        diag.chosen_view = best.hyp.candidate.map(|i| cands[i].view);
-        diag.icp_iterations = best.hyp.iterations;
-        diag.icp_inlier_fraction = best.icp_inlier_fraction;
-        diag.icp_inlier_rmse_m = best.icp_inlier_rmse_m;
-        diag.timings = StageTimings { preprocess_ms, init_ms, coarse_ms, refine_ms, total_ms: ms(t_all) };
-        Ok(PoseEstimate {
-            object: object.name.clone(),
-            class: object.class,
-            t_cloud_object: best.hyp.t_cloud_object,
-            source: PoseSource::Estimated,
-            metric: best.metric,
-            diagnostics: diag,
-        })
+        let runner_up = order.get(1).map_or(0.0, |r| r.metric.score);
+        let refine_ms = warm_ms + ms(t0);
+        let timings = StageTimings {
+            preprocess_ms,
+            init_ms,
+            coarse_ms,
+            refine_ms,
+            render_ms: times.render_ms,
+            fine_icp_ms: times.icp_ms,
+            selection_ms: times.selection_ms,
+            total_ms: ms(t_all),
+        };
+        Ok(finish(object, best, runner_up, diag, timings))
     }
 
     /// Render-at-pose + fine ICP rounds, then the selection metric. `None` when the model is not visible.
@@ -371,19 +435,24 @@ impl SegIcp {
         fine_src: &[Point3<f64>],
         fine_scene: &IcpTarget,
         viewpoint: &Viewpoint,
-    ) -> Result<Option<Refined>, crate::icp::IcpError> {
+    ) -> Result<(Option<Refined>, RefineTimes), crate::icp::IcpError> {
         let p = &self.params;
+        let mut times = RefineTimes::default();
         let mut t = h.t_cloud_object;
         let mut iterations = h.iterations;
         let mut last = None;
         for round in 0..p.fine_rounds.max(1) {
             let stages = if round == 0 { &p.fine[..] } else { &p.fine[p.fine.len().saturating_sub(1)..] };
+            let t0 = Instant::now();
             let surface = object.render_from(&t, viewpoint, p.refine_spacing_m);
+            times.render_ms += ms(t0);
             if surface.points.len() < 10 {
-                return Ok(None);
+                return Ok((None, times));
             }
+            let t0 = Instant::now();
             let target = IcpTarget::new(surface.points, Some(surface.normals))?;
             let r = icp_schedule(fine_src, &target, &t.inverse(), stages)?;
+            times.icp_ms += ms(t0);
             let moved = pose_error(&r.t_target_source.inverse(), &t, &Symmetry::None);
             t = r.t_target_source.inverse();
             iterations += r.iterations;
@@ -392,9 +461,11 @@ impl SegIcp {
                 break;
             }
         }
-        let Some((target, r)) = last else { return Ok(None) };
+        let Some((target, r)) = last else { return Ok((None, times)) };
+        let t0 = Instant::now();
         let model = evaluate(target.points(), fine_scene, &t, p.tau_m);
         let scene = evaluate(fine_src, &target, &t.inverse(), p.tau_m);
+        times.selection_ms += ms(t0);
         let metric = SelectionMetric {
             tau_m: p.tau_m,
             model_inlier_fraction: model.inlier_fraction,
@@ -402,12 +473,57 @@ impl SegIcp {
             scene_inlier_fraction: scene.inlier_fraction,
             score: model.inlier_fraction * scene.inlier_fraction,
         };
-        Ok(Some(Refined {
-            hyp: Hypothesis { t_cloud_object: t, iterations, ..*h },
-            metric,
-            icp_inlier_fraction: r.inlier_fraction,
-            icp_inlier_rmse_m: r.inlier_rmse_m,
-        }))
+        Ok((
+            Some(Refined {
+                hyp: Hypothesis { t_cloud_object: t, iterations, ..*h },
+                metric,
+                icp_inlier_fraction: r.inlier_fraction,
+                icp_inlier_rmse_m: r.inlier_rmse_m,
+            }),
+            times,
+        ))
+    }
+}
+
+/// CPU time of the refinement's parts, milliseconds.
+#[derive(Clone, Copy, Debug, Default)]
+struct RefineTimes {
+    render_ms: f64,
+    icp_ms: f64,
+    selection_ms: f64,
+}
+
+impl RefineTimes {
+    fn add(&mut self, o: &RefineTimes) {
+        self.render_ms += o.render_ms;
+        self.icp_ms += o.icp_ms;
+        self.selection_ms += o.selection_ms;
+    }
+}
+
+/// The estimate from the winning hypothesis.
+fn finish(
+    object: &ObjectModel,
+    best: &Refined,
+    runner_up_score: f64,
+    mut diag: EstimateDiagnostics,
+    timings: StageTimings,
+) -> PoseEstimate {
+    let cands = &object.candidates().candidates;
+    diag.runner_up_score = runner_up_score;
+    diag.chosen_candidate = best.hyp.candidate;
+    diag.chosen_view = best.hyp.candidate.map(|i| cands[i].view);
+    diag.icp_iterations = best.hyp.iterations;
+    diag.icp_inlier_fraction = best.icp_inlier_fraction;
+    diag.icp_inlier_rmse_m = best.icp_inlier_rmse_m;
+    diag.timings = timings;
+    PoseEstimate {
+        object: object.name.clone(),
+        class: object.class,
+        t_cloud_object: best.hyp.t_cloud_object,
+        source: PoseSource::Estimated,
+        metric: best.metric,
+        diagnostics: diag,
     }
 }
 
