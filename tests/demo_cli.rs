@@ -1,8 +1,9 @@
 //! End to end: `dsr demo` on the default scene estimates the task objects with both methods and writes a report.
 //!
 //! With oracle labels and the oracle calibration (both reported as such) the engine must be found to within a
-//! few millimetres in every frame; with the CNN's labels within 5 mm in most frames: a regression anywhere in rendering, depth registration, fusion or
-//! registration breaks this.
+//! few millimetres in every frame; with the CNN's labels and the default calibrated cameras (the demo
+//! calibrates the device from rendered target images first) within 5 mm in most frames: a regression anywhere
+//! in calibration, rendering, depth registration, fusion or registration breaks this.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -24,6 +25,11 @@ fn demo(out: &PathBuf, extra: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).expect("one JSON object on stdout")
 }
 
+/// The demo's calibration cache for this test process (one calibration shared by the tests that need it).
+fn calibration_cache() -> PathBuf {
+    std::env::temp_dir().join(format!("dsr-test-calib-{}", std::process::id()))
+}
+
 fn row<'a>(summary: &'a serde_json::Value, object: &str, method: &str) -> &'a serde_json::Value {
     summary["rows"]
         .as_array()
@@ -36,8 +42,13 @@ fn row<'a>(summary: &'a serde_json::Value, object: &str, method: &str) -> &'a se
 #[test]
 fn demo_with_cnn_labels_finds_the_engine_and_grasps_the_cap_in_physics() {
     let out = temp_dir("demo-cnn");
-    let s = demo(&out, &[]);
+    let cache = calibration_cache();
+    let s = demo(&out, &["--calibration-cache", cache.to_str().unwrap(), "--calibration-views", "30"]);
     assert_eq!(s["labels"], "cnn");
+    assert_eq!(s["calibration"], "calibrated", "calibrated cameras are the default");
+    assert_eq!(s["calibration_used"]["status"], "calibrated", "{s}");
+    let rms = s["calibration_used"]["rms_px"].as_array().unwrap();
+    assert!(rms.iter().all(|r| r.as_f64().unwrap() < 0.5), "calibration residuals {rms:?}");
     let single = row(&s, "engine", "SegICP");
     assert!(single["success_percent"].as_f64().unwrap() >= 80.0, "{single}");
     assert!(single["translation_mm_mean"].as_f64().unwrap() < 5.0, "{single}");
@@ -53,7 +64,7 @@ fn demo_with_cnn_labels_finds_the_engine_and_grasps_the_cap_in_physics() {
 #[test]
 fn demo_estimates_the_engine_with_both_methods_and_writes_the_report() {
     let out = temp_dir("demo");
-    let s = demo(&out, &["--labels", "oracle", "--no-trials"]);
+    let s = demo(&out, &["--labels", "oracle", "--no-trials", "--calibration", "oracle"]);
     assert_eq!(s["labels"], "oracle");
     assert_eq!(s["calibration"], "oracle");
     let single = row(&s, "engine", "SegICP");
@@ -78,4 +89,43 @@ fn demo_rejects_zero_frames_with_a_clear_error() {
         .expect("dsr runs");
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--frames"));
+}
+
+#[test]
+fn demo_reuses_the_cached_calibration_and_rejects_a_corrupt_or_foreign_one() {
+    let dir = temp_dir("demo-cache");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("calib.toml");
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_dsr"))
+            .args(["demo", "--frames", "1", "--seed", "2", "--labels", "oracle", "--no-trials", "--json"])
+            .args(["--calibration-views", "12", "--calibration-file"])
+            .arg(&file)
+            .arg("--out")
+            .arg(dir.join("out"))
+            .args(extra)
+            .output()
+            .expect("dsr runs")
+    };
+    let first = run(&[]);
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&first.stdout).unwrap();
+    assert_eq!(s["calibration_used"]["status"], "calibrated");
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.contains("device = \"sim-kinect1-device-0\""), "{text}");
+    let second = run(&[]);
+    let s: serde_json::Value = serde_json::from_slice(&second.stdout).unwrap();
+    assert_eq!(s["calibration_used"]["status"], "reused", "{s}");
+    // Another device's file is refused, naming the file and the field.
+    let foreign = run(&["--device-seed", "5"]);
+    assert!(!foreign.status.success());
+    let err = String::from_utf8_lossy(&foreign.stderr);
+    assert!(err.contains("calib.toml") && err.contains("device") && err.contains("--recalibrate"), "{err}");
+    // A corrupt file too.
+    std::fs::write(&file, &text[..text.len() / 2]).unwrap();
+    let corrupt = run(&[]);
+    assert!(!corrupt.status.success());
+    let err = String::from_utf8_lossy(&corrupt.stderr);
+    assert!(err.contains("calib.toml") && err.contains("unusable"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -5,20 +5,17 @@
 //! because this is a simulation — the errors against the true device.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::{Args, ValueEnum};
-use image::DynamicImage;
 use perception::calibration::{
-    draw_overlay, fit, CalibrationData, CalibrationFile, CalibrationParams, CameraId, CharucoTarget,
-    CornerDetector, FitOptions, Optimizer, OverlayInput, ViewObservation,
+    draw_overlay, CalibrationData, CalibrationFile, CameraId, CharucoTarget, Optimizer, OverlayInput,
 };
 use robots::Kinect1Rig;
 use serde::Serialize;
-use sim::calib_target::board::{design_mount, DESIGN_BRACKET_RAD};
-use sim::calib_target::truth::nominal_camera_mounts;
-use sim::calib_target::{capture, plan_pose_set, CalibTruth, CaptureOptions, PoseSetOptions, TargetBoard};
+use sim::calib_target::CalibTruth;
+
+use crate::pipeline::calibration::{calibrate_device, CalibrationOptions, CalibrationRun, DetectionSummary};
 
 /// Which optimiser to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -38,10 +35,15 @@ pub struct CalibrateArgs {
     /// Number of arm poses; each gives one RGB and one IR image.
     #[arg(long, default_value_t = 120)]
     pub views: usize,
-    /// Device seed: the true Kinect is `Kinect1Rig::nominal().perturbed(seed)` (as in `dsr render`), plus a
-    /// seeded head mounting and target mount.
+    /// Seed of the pose set, encoder noise and extra corner noise; also the device seed unless
+    /// `--device-seed` is given.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Device seed: the true Kinect is `robots::Kinect1Device::true_device(seed)` (perturbed intrinsics,
+    /// distortion, `T_ir_rgb` and head mounting), the same device `dsr render` and `dsr demo --device-seed`
+    /// image; default: `--seed`.
+    #[arg(long)]
+    pub device_seed: Option<u64>,
     /// Extra Gaussian noise added to every detected corner (px per axis).
     #[arg(long, default_value_t = 0.0)]
     pub corner_noise_px: f64,
@@ -64,17 +66,6 @@ pub struct CalibrateArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
-}
-
-#[derive(Debug, Default, Serialize)]
-struct DetectionSummary {
-    images: usize,
-    detected: usize,
-    corners: usize,
-    visible_corners: usize,
-    corner_error_rms_px: f64,
-    corner_error_max_px: f64,
-    detect_ms_per_image: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -163,128 +154,40 @@ fn export_corners(
 
 /// Runs `dsr calibrate`.
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
-    if args.views < 3 {
-        bail!("--views must be at least 3 (got {})", args.views);
-    }
-    if !(args.corner_noise_px >= 0.0 && args.corner_noise_px.is_finite()) {
-        bail!("--corner-noise-px must be >= 0");
-    }
-    let tree = robots::models::system().tree;
-    let target = CharucoTarget::default();
-    let (w, h) = target.pattern_size_m();
-    let m = target.margin_m;
-    let board = TargetBoard::new(target.plate_image(96)?, [-m, -m], [w + 2.0 * m, h + 2.0 * m])?;
-    let design = design_mount(&board, DESIGN_BRACKET_RAD);
-    let truth = CalibTruth::from_seed(&tree, &design, args.seed)?;
-
-    let t0 = Instant::now();
-    let poses = plan_pose_set(
-        &tree,
-        &truth,
-        &design,
-        &board.outline(),
-        &PoseSetOptions { count: args.views, seed: args.seed.wrapping_add(1), ..Default::default() },
-    )?;
-    let plan_s = t0.elapsed().as_secs_f64();
-    tracing::info!(poses = poses.len(), seconds = plan_s, "pose set planned");
-
-    let detector = CornerDetector::new(&target)?;
-    let opts = CaptureOptions {
-        supersample: args.supersample.max(1),
-        seed: args.seed.wrapping_add(2),
-        ..Default::default()
-    };
-    if let Some(dir) = &args.images {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    let bar = if args.json {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(poses.len() as u64)
-    };
-    let mut data = CalibrationData::default();
-    let mut det: [DetectionSummary; 2] = Default::default();
-    let mut errors: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
-    let (mut render_s, mut detect_s) = (0.0, 0.0);
-    let mut first = None;
-    for (i, pose) in poses.iter().enumerate() {
-        let t = Instant::now();
-        let cap = capture(&tree, &truth, &board, pose, i, &opts)?;
-        render_s += t.elapsed().as_secs_f64();
-        if let Some(dir) = &args.images {
-            let p = dir.join(format!("pose_{i:04}_rgb.png"));
-            cap.rgb.save(&p).with_context(|| format!("writing {}", p.display()))?;
-            let p = dir.join(format!("pose_{i:04}_ir.png"));
-            cap.ir.save(&p).with_context(|| format!("writing {}", p.display()))?;
-        }
-        data.q_measured.push(cap.q_measured.clone());
-        for cam in CameraId::ALL {
-            let k = cam.index();
-            let (img, t_root_cam, model) = match cam {
-                CameraId::Ir => (cap.ir.clone(), cap.t_root_ir, truth.rig.ir),
-                CameraId::Rgb => {
-                    (DynamicImage::ImageRgb8(cap.rgb.clone()).to_luma8(), cap.t_root_rgb, truth.rig.rgb)
-                }
-            };
-            let t_cam_target = t_root_cam.inverse() * cap.t_root_target;
-            let true_px = |id: u32| {
-                target
-                    .corner(id)
-                    .and_then(|p| model.project(&(t_cam_target * p)))
-                    .filter(|p| model.in_image(p))
-            };
-            det[k].images += 1;
-            det[k].visible_corners +=
-                (0..target.num_corners() as u32).filter(|&id| true_px(id).is_some()).count();
-            let t = Instant::now();
-            let found = detector.detect(&img, &format!("pose {i} {}", cam.name()));
-            detect_s += t.elapsed().as_secs_f64();
-            match found {
-                Ok(corners) => {
-                    det[k].detected += 1;
-                    det[k].corners += corners.len();
-                    for c in &corners {
-                        if let Some(t) = true_px(c.id) {
-                            errors[k].push((c.px - t).norm());
-                        }
-                    }
-                    data.views.push(ViewObservation { pose: i, camera: cam, corners });
-                }
-                Err(e) => {
-                    tracing::debug!(%e, "skipped");
-                    data.skipped_images += 1;
-                }
-            }
-        }
-        if first.is_none() {
-            first = Some(cap);
-        }
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-    for k in 0..2 {
-        let e = &errors[k];
-        det[k].corner_error_rms_px = (e.iter().map(|v| v * v).sum::<f64>() / e.len().max(1) as f64).sqrt();
-        det[k].corner_error_max_px = e.iter().cloned().fold(0.0, f64::max);
-        det[k].detect_ms_per_image = 1e3 * detect_s / (2 * poses.len()) as f64;
-    }
-    let data = data.with_corner_noise(args.corner_noise_px, args.seed.wrapping_add(3));
-    if let Some(p) = &args.export_corners {
-        export_corners(p, &target, &truth, &data)?;
-    }
-
-    let rig = Kinect1Rig::nominal();
-    let (t_tilt_ir, t_tilt_rgb) = nominal_camera_mounts(&tree)?;
-    let nominal =
-        CalibrationParams { ir: rig.ir, rgb: rig.rgb, t_tilt_ir, t_tilt_rgb, t_flange_target: design };
     let optimizer = match args.optimizer {
         OptimizerArg::Lm => Optimizer::LevenbergMarquardt,
         OptimizerArg::Lbfgsb => Optimizer::Lbfgsb,
     };
-    let t = Instant::now();
-    let (est, report) = fit(&tree, &target, &data, nominal, &FitOptions { optimizer, ..Default::default() })?;
-    let fit_s = t.elapsed().as_secs_f64();
-    let file = CalibrationFile::from_fit(&est, &report, &target);
+    let opts = CalibrationOptions {
+        views: args.views,
+        seed: args.seed,
+        corner_noise_px: args.corner_noise_px,
+        supersample: args.supersample,
+        optimizer,
+        images: args.images.clone(),
+    };
+    let device_seed = args.device_seed.unwrap_or(args.seed);
+    let tree = robots::models::system().tree;
+    let run = calibrate_device(device_seed, &opts)?;
+    let CalibrationRun {
+        truth,
+        target,
+        poses,
+        data,
+        detection: det,
+        nominal,
+        estimate: est,
+        report,
+        first,
+        plan_s,
+        render_s,
+        fit_s,
+    } = &run;
+    let (truth, est, plan_s, render_s, fit_s) = (*truth, *est, *plan_s, *render_s, *fit_s);
+    if let Some(p) = &args.export_corners {
+        export_corners(p, target, &truth, data)?;
+    }
+    let file = run.file(device_seed);
     file.save(&args.out)?;
 
     let overlay_path = args.overlay.clone().unwrap_or_else(|| {
@@ -292,7 +195,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
             args.out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "calib".into());
         args.out.with_file_name(format!("{stem}_overlay.png"))
     });
-    if let Some(cap) = &first {
+    if let Some(cap) = first {
         let cal = CalibrationFile::load(&args.out)?;
         let detected: Vec<_> = data
             .views
@@ -306,7 +209,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
             t_root_camera: cal.t_root_camera(&tree, &cap.q_measured, CameraId::Rgb)?,
             tree: &tree,
             q: &cap.q_measured,
-            target: &target,
+            target,
             t_flange_target: est.t_flange_target,
             detected: &detected,
         })?;
@@ -349,11 +252,11 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
     let summary = Summary {
         out: args.out.clone(),
         overlay: overlay_path,
-        seed: args.seed,
+        seed: device_seed,
         poses: poses.len(),
         depth_range_m: range(&depths),
         tilt_range_deg: range(&tilts),
-        detection: det,
+        detection: det.clone(),
         optimizer: format!("{optimizer:?}"),
         converged: report.converged,
         termination: report.termination.clone(),
@@ -363,8 +266,8 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<()> {
         plan_s,
         ir: cam_errors(CameraId::Ir),
         rgb: cam_errors(CameraId::Rgb),
-        nominal_ir_max_fc_error_px: max_fc(&rig.ir, &truth.rig.ir),
-        nominal_rgb_max_fc_error_px: max_fc(&rig.rgb, &truth.rig.rgb),
+        nominal_ir_max_fc_error_px: max_fc(&nominal.ir, &truth.rig.ir),
+        nominal_rgb_max_fc_error_px: max_fc(&nominal.rgb, &truth.rig.rgb),
         t_ir_rgb_error: [a, b],
         target_mount_error: [c, d],
     };

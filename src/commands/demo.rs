@@ -1,5 +1,6 @@
-//! `dsr demo`: the main job. Renders a head sweep of the default scene, estimates the engine, funnel and oil
-//! bottle poses with SegICP (each frame alone) and SegICP-DSR (the fused semantic map), and writes a
+//! `dsr demo`: the main job. Calibrates the Kinect (or reuses the cached calibration of this device), renders
+//! a head sweep of the default scene, estimates the engine, funnel and oil bottle poses with SegICP (each
+//! frame alone) and SegICP-DSR (the fused semantic map) through the calibrated cameras, and writes a
 //! self-contained HTML report.
 
 use std::collections::BTreeMap;
@@ -15,11 +16,14 @@ use perception::fusion::io::map_to_cloud;
 use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
 use perception::registration::{pose_error, PoseError};
 use perception::segmentation::CnnSegmenter;
+use robots::kinect_device::DEFAULT_DEVICE_SEED;
 use robots::sensor::{Frame, FrameTruth, PoseRecord};
-use robots::Kinect1Rig;
 use scenes::Scene;
 use serde::Serialize;
 
+use crate::pipeline::calibration::{
+    cache_path, camera_belief, CalibrationOptions, CalibrationUsed, DEMO_VIEWS,
+};
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CalibrationSource, LabelSource, Method, ObjectEstimate, Perceiver};
 use crate::pipeline::records::{mean_std, write_jsonl, PoseRecordLine};
@@ -36,12 +40,30 @@ pub struct DemoArgs {
     /// Frames in the head sweep.
     #[arg(long, default_value_t = 30)]
     pub frames: usize,
-    /// Seed (scene placement, the true device, sensor noise).
+    /// Seed (scene placement, sensor noise).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Camera parameters perception uses: nominal (uncalibrated) or oracle (the true device).
-    #[arg(long, value_enum, default_value = "oracle")]
+    /// Which Kinect the robot carries: the true device is `robots::Kinect1Device::true_device(seed)`
+    /// (perturbed intrinsics, distortion, `T_ir_rgb`, head mounting), as in `dsr calibrate --device-seed`.
+    #[arg(long, default_value_t = DEFAULT_DEVICE_SEED)]
+    pub device_seed: u64,
+    /// Camera parameters perception uses: calibrated (the cached calibration of this device, made first if
+    /// missing), nominal (uncalibrated) or oracle (the true device).
+    #[arg(long, value_enum, default_value = "calibrated")]
     pub calibration: CalibrationArg,
+    /// Calibration file of the device: read if present (it must name this device), else calibrated and
+    /// written; default `<calibration-cache>/kinect1_device_<device-seed>.toml`.
+    #[arg(long)]
+    pub calibration_file: Option<PathBuf>,
+    /// Directory of cached calibrations, one file per device seed.
+    #[arg(long, default_value = "out/calibration")]
+    pub calibration_cache: PathBuf,
+    /// Arm poses of the calibration when one is made (each gives an RGB and an IR image).
+    #[arg(long, default_value_t = DEMO_VIEWS)]
+    pub calibration_views: usize,
+    /// Calibrate again even if the calibration file exists (and overwrite it).
+    #[arg(long)]
+    pub recalibrate: bool,
     /// Labels perception uses: the segmentation CNN, or the simulator's label images (oracle).
     #[arg(long, value_enum, default_value = "cnn")]
     pub labels: LabelsArg,
@@ -60,8 +82,10 @@ pub struct DemoArgs {
 }
 
 /// `--calibration` values.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum CalibrationArg {
+    /// A calibration fitted from images of the target on the arm (cached per device).
+    Calibrated,
     /// The device's nominal parameters.
     Nominal,
     /// The simulator's true device (oracle).
@@ -115,8 +139,12 @@ pub struct DemoSummary {
     pub frames: usize,
     /// Label source.
     pub labels: LabelSource,
+    /// Device seed of the robot's Kinect.
+    pub device_seed: u64,
     /// Calibration source.
     pub calibration: CalibrationSource,
+    /// The calibration file used and whether it was reused, for `calibrated`.
+    pub calibration_used: CalibrationUsed,
     /// Per object and method.
     pub rows: Vec<SummaryRow>,
     /// Physical cap grasps planned from each method's final engine estimate.
@@ -134,9 +162,26 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&summary)?);
     } else {
         println!(
-            "scene {} seed {} frames {}  labels: {:?}  calibration: {:?}",
-            summary.scene, summary.seed, summary.frames, summary.labels, summary.calibration
+            "scene {} seed {} frames {}  labels: {:?}  calibration: {} (device {})",
+            summary.scene,
+            summary.seed,
+            summary.frames,
+            summary.labels,
+            summary.calibration.name(),
+            summary.device_seed
         );
+        let used = &summary.calibration_used;
+        if let (Some(path), Some(status)) = (&used.path, used.status) {
+            let rms = used.rms_px.unwrap_or([f64::NAN; 2]);
+            println!(
+                "calibration {} ({:?}, {:.1} s; residual rms ir {:.3} px rgb {:.3} px)",
+                path.display(),
+                status,
+                used.seconds,
+                rms[0],
+                rms[1]
+            );
+        }
         println!(
             "{:<11} {:<11} {:>6} {:>8} {:>16} {:>14} {:>8}",
             "object", "method", "frames", "success", "trans mm (σ)", "rot ° (σ)", "ms"
@@ -256,11 +301,28 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
     let t_start = Instant::now();
     anyhow::ensure!(args.frames > 0, "--frames must be at least 1");
     let scene = Scene::resolve(&args.scene).with_context(|| format!("loading scene {}", args.scene))?;
-    let mut session = SimSession::new(&scene, args.seed, true)?;
-    let (rig, calibration) = match args.calibration {
-        CalibrationArg::Nominal => (Kinect1Rig::nominal(), CalibrationSource::Nominal),
-        CalibrationArg::Oracle => (session.kinect.rig, CalibrationSource::Oracle),
+    let mut session = SimSession::with_device(&scene, args.seed, args.device_seed, true)?;
+    let source = match args.calibration {
+        CalibrationArg::Calibrated => CalibrationSource::Calibrated,
+        CalibrationArg::Nominal => CalibrationSource::Nominal,
+        CalibrationArg::Oracle => CalibrationSource::Oracle,
     };
+    let calibration_file = args
+        .calibration_file
+        .clone()
+        .unwrap_or_else(|| cache_path(&args.calibration_cache, args.device_seed));
+    let calib_opts = CalibrationOptions { views: args.calibration_views, ..CalibrationOptions::default() };
+    // Perception gets the calibrated (or nominal) parameters; the true device only in the named oracle mode.
+    let (camera, calibration_used) = camera_belief(
+        source,
+        &session.sys,
+        &session.device,
+        args.device_seed,
+        &calibration_file,
+        &calib_opts,
+        args.recalibrate,
+    )?;
+    let calibration = camera.source;
     tracing::info!(scene = %scene.name, frames = args.frames, seed = args.seed, ?calibration, "demo: building object models");
     let (label_source, mut cnn) = match args.labels {
         LabelsArg::Oracle => (LabelSource::Oracle, None),
@@ -272,7 +334,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
             ),
         ),
     };
-    let perceiver = Perceiver::new(rig, calibration, label_source, session.inst.robot.t_world_base)?;
+    let perceiver = Perceiver::with_camera(&camera, label_source, session.inst.robot.t_world_base)?;
     let head = session.head_poses();
     let bar = if args.json { ProgressBar::hidden() } else { ProgressBar::new(args.frames as u64) };
     bar.set_style(
@@ -379,9 +441,16 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
     write_jsonl(&args.out.join("results.jsonl"), &records)?;
     let mut report = HtmlReport::new(&format!("SegICP-DSR demo: {} (seed {})", scene.name, args.seed));
     report.paragraph(&format!(
-        "{} frames of a head sweep; labels: {:?}; calibration: {:?}. Errors are against the simulator's truth \
-         (symmetry-aware for the funnel and the oil bottle).",
-        args.frames, perceiver.labels, perceiver.calibration
+        "{} frames of a head sweep; labels: {:?}; calibration: {} (device seed {}{}). Errors are against the \
+         simulator's truth (symmetry-aware for the funnel and the oil bottle).",
+        args.frames,
+        perceiver.labels,
+        perceiver.calibration.name(),
+        args.device_seed,
+        match (&calibration_used.path, calibration_used.status) {
+            (Some(p), Some(st)) => format!(", file {} ({st:?})", p.display()),
+            _ => String::new(),
+        }
     ));
     report.paragraph(&format!(
         "Fusion: tracking {} with head-kinematics priors; {} surfels in the final map.",
@@ -443,7 +512,9 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         seed: args.seed,
         frames: args.frames,
         labels: perceiver.labels,
+        device_seed: args.device_seed,
         calibration: perceiver.calibration,
+        calibration_used,
         rows,
         trials,
         report: report_path,

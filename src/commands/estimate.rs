@@ -106,6 +106,7 @@ pub fn run(args: &EstimateArgs) -> anyhow::Result<()> {
         println!("frame  points   x_rgb     y_rgb     z_rgb   err_mm  err_deg    ms  tried  score");
     }
     let mut previous: Option<PoseEstimate> = None;
+    let mut oracle: Option<(Kinect1Rig, DepthProjector)> = None;
     let (mut terr, mut rerr, mut times) = (vec![], vec![], vec![]);
     let (mut estimated, mut with_truth, mut successes) = (0, 0, 0);
     for i in 0..n {
@@ -123,12 +124,14 @@ pub fn run(args: &EstimateArgs) -> anyhow::Result<()> {
                 anyhow::bail!("frame {i} has no true labels; pass --labels DIR from `dsr segment`")
             }
         };
-        let oracle_projector;
-        let projector = match (&truth, args.oracle_calibration) {
-            (Some(t), true) => {
-                oracle_projector = DepthProjector::from_rig(&t.rig);
-                &oracle_projector
+        // The projector caches undistorted rays per IR pixel: rebuild it only when the frame's rig changes.
+        if let (Some(t), true) = (&truth, args.oracle_calibration) {
+            if oracle.as_ref().is_none_or(|(rig, _)| *rig != t.rig) {
+                oracle = Some((t.rig, DepthProjector::from_rig(&t.rig)));
             }
+        }
+        let projector = match (&oracle, args.oracle_calibration && truth.is_some()) {
+            (Some((_, p)), true) => p,
             _ => &nominal,
         };
         let t0 = std::time::Instant::now();

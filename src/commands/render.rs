@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Isometry3;
 use robots::models::{names, system};
 use robots::sensor::{FrameDirWriter, JointState};
-use robots::{Kinect1Rig, SystemModel};
+use robots::{Kinect1Device, SystemModel};
 use scenes::{Scene, SceneInstance};
 use serde::Serialize;
 use sim::kinect::{Kinect1Sim, NoiseParams};
@@ -37,9 +37,13 @@ pub struct RenderArgs {
     /// Output frame directory (created).
     #[arg(long)]
     pub out: PathBuf,
-    /// Seed of the scene instance, the true device's calibration and the sensor noise.
+    /// Seed of the scene instance and the sensor noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Which Kinect renders: the true device `robots::Kinect1Device::true_device(seed)` (perturbed
+    /// intrinsics, distortion, `T_ir_rgb` and head mounting), the one `dsr calibrate --device-seed` recovers.
+    #[arg(long, default_value_t = robots::kinect_device::DEFAULT_DEVICE_SEED)]
+    pub device_seed: u64,
     /// Ideal depth (mm-rounded, holes only out of range) and noise-free colour.
     #[arg(long)]
     pub no_noise: bool,
@@ -74,7 +78,8 @@ pub struct RenderSummary {
     pub ms_per_frame_total: f64,
 }
 
-/// `T_world_ir` of the head camera at system configuration `q`, robot base at `t_world_base`.
+/// `T_world_ir` of the head camera at system configuration `q`, robot base at `t_world_base`, with the URDF's
+/// (nominal) camera mounting; the true device's camera is at [`robots::Kinect1Device::t_root_ir`].
 pub fn t_world_ir(sys: &SystemModel, t_world_base: &Isometry3<f64>, q: &[f64]) -> Isometry3<f64> {
     t_world_base * sys.tree.link_pose(q, sys.links.kinect_ir)
 }
@@ -127,9 +132,10 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<RenderSummary> {
     let inst = scene.instantiate(args.seed).with_context(|| format!("instantiating scene {}", scene.name))?;
     let sys = system();
     let arm = arm_pose(args, &inst)?;
-    let rig = Kinect1Rig::nominal().perturbed(args.seed);
+    let device =
+        Kinect1Device::true_device(&sys.tree, args.device_seed).context("the true Kinect1 device")?;
     let params = if args.no_noise { NoiseParams::ideal() } else { NoiseParams::default() };
-    let kinect = Kinect1Sim::new(rig, params, args.seed);
+    let kinect = Kinect1Sim::new(device.rig, params, args.seed);
     let head = inst.camera_trajectory.head_poses();
     let head = if head.is_empty() { vec![(inst.robot.head_pan, inst.robot.head_tilt)] } else { head };
     let mut writer = FrameDirWriter::create(&args.out)
@@ -149,7 +155,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<RenderSummary> {
         let q = SystemModel::compose_q([pan, tilt], &arm, GRIPPER_OPENING_M);
         render_scene.set_robot(&sys, &inst.robot.t_world_base, &q);
         let t0 = Instant::now();
-        let pose = t_world_ir(&sys, &inst.robot.t_world_base, &q);
+        let pose = inst.robot.t_world_base * device.t_root_ir(&sys, &q);
         let (frame, truth) =
             kinect.capture(&render_scene, &pose, i as u64, i as f64 * FRAME_PERIOD_S, joint_state(&sys, &q));
         render_s += t0.elapsed().as_secs_f64();

@@ -2,20 +2,22 @@
 //! frame and by SegICP on the fused semantic map (SegICP-DSR).
 //!
 //! Perception never reads the simulator's truth: the camera pose comes from the published joint state through
-//! the robot's kinematics and the (nominal, calibrated or oracle) camera parameters; labels come from a
-//! [`LabelSource`]. Oracle sources are named in every record.
+//! the robot's kinematics and the believed camera parameters ([`CameraBelief`]: calibrated by default, or
+//! nominal, or the simulator's true device as a reported oracle); labels come from a [`LabelSource`]. Oracle
+//! sources are named in every record.
 
 use std::time::Instant;
 
 use anyhow::Context;
 use image::GrayImage;
 use nalgebra::Isometry3;
+use perception::calibration::Calibration;
 use perception::candidates::CandidateParams;
 use perception::cloud::{crop_label, DepthParams, DepthProjector, PointCloud};
 use perception::registration::{ObjectModel, PoseEstimate, SegIcp, SegIcpParams};
 use robots::models::system;
 use robots::sensor::{Frame, JointState};
-use robots::{Kinect1Rig, SystemModel};
+use robots::{Kinect1Device, Kinect1Rig, SystemModel};
 use scenes::ObjectKind;
 use serde::{Deserialize, Serialize};
 
@@ -30,15 +32,61 @@ pub enum LabelSource {
 }
 
 /// Where the camera parameters come from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CalibrationSource {
     /// The device's nominal (factory) parameters: what an uncalibrated robot uses.
     Nominal,
-    /// A calibration file fitted by `dsr calibrate`.
+    /// A calibration file fitted by `dsr calibrate` (the default: what the robot runs with).
+    #[default]
     Calibrated,
     /// The simulator's true device (an oracle calibration).
     Oracle,
+}
+
+impl CalibrationSource {
+    /// Display name (`nominal`, `calibrated`, `oracle`).
+    pub fn name(self) -> &'static str {
+        match self {
+            CalibrationSource::Nominal => "nominal",
+            CalibrationSource::Calibrated => "calibrated",
+            CalibrationSource::Oracle => "oracle",
+        }
+    }
+}
+
+/// The camera parameters perception believes: the rig (intrinsics, distortion, `T_ir_rgb`) and the IR
+/// camera's mounting on the head tilt link, with where they came from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraBelief {
+    /// Believed rig (projector and depth range are the nominal ones unless the source knows better).
+    pub rig: Kinect1Rig,
+    /// Believed `T_tilt_ir`: IR optical frame in `head_tilt_link`.
+    pub t_tilt_ir: Isometry3<f64>,
+    /// Where these came from.
+    pub source: CalibrationSource,
+}
+
+impl CameraBelief {
+    /// The data sheet and the URDF: an uncalibrated robot.
+    pub fn nominal(sys: &SystemModel) -> Self {
+        let t_tilt_ir = sys.tree.relative_pose(&sys.tree.zero_q(), sys.links.head_tilt, sys.links.kinect_ir);
+        Self { rig: Kinect1Rig::nominal(), t_tilt_ir, source: CalibrationSource::Nominal }
+    }
+
+    /// A fitted calibration: its cameras, `T_ir_rgb` and head mounting (projector and range nominal).
+    pub fn calibrated(calibration: &Calibration) -> Self {
+        Self {
+            rig: calibration.apply_to_rig(&Kinect1Rig::nominal()),
+            t_tilt_ir: calibration.params.t_tilt_ir,
+            source: CalibrationSource::Calibrated,
+        }
+    }
+
+    /// The simulator's true device (an oracle calibration; reported as such).
+    pub fn oracle(device: &Kinect1Device) -> Self {
+        Self { rig: device.rig, t_tilt_ir: device.t_tilt_ir, source: CalibrationSource::Oracle }
+    }
 }
 
 /// The registration method.
@@ -86,6 +134,8 @@ pub struct Perceiver {
     pub rig: Kinect1Rig,
     /// Where `rig` came from.
     pub calibration: CalibrationSource,
+    /// Believed `T_tilt_ir`: IR optical frame in `head_tilt_link`.
+    pub t_tilt_ir: Isometry3<f64>,
     /// Where labels come from.
     pub labels: LabelSource,
     /// Pose of the robot base in the world (the robot's installation, not object truth).
@@ -98,13 +148,26 @@ pub struct Perceiver {
 }
 
 impl Perceiver {
-    /// Builds models and candidate caches (the expensive part, done once).
+    /// Builds models and candidate caches (the expensive part, done once), with the camera `rig` at the
+    /// URDF's head mounting. Prefer [`Perceiver::with_camera`], which takes the mounting too.
+    #[allow(dead_code)] // the pre-calibration signature, kept for source compatibility
     pub fn new(
         rig: Kinect1Rig,
         calibration: CalibrationSource,
         labels: LabelSource,
         t_world_base: Isometry3<f64>,
     ) -> anyhow::Result<Self> {
+        let nominal = CameraBelief::nominal(&system());
+        Self::with_camera(&CameraBelief { rig, source: calibration, ..nominal }, labels, t_world_base)
+    }
+
+    /// Builds models and candidate caches for the believed `camera` (rig and head mounting).
+    pub fn with_camera(
+        camera: &CameraBelief,
+        labels: LabelSource,
+        t_world_base: Isometry3<f64>,
+    ) -> anyhow::Result<Self> {
+        let (rig, calibration) = (camera.rig, camera.source);
         let projector = DepthProjector::new(rig.ir, rig.rgb, rig.t_ir_rgb.inverse());
         let models = TRACKED_OBJECTS
             .iter()
@@ -116,6 +179,7 @@ impl Perceiver {
         Ok(Self {
             rig,
             calibration,
+            t_tilt_ir: camera.t_tilt_ir,
             labels,
             t_world_base,
             sys: system(),
@@ -125,7 +189,8 @@ impl Perceiver {
         })
     }
 
-    /// `T_world_rgb` from the published joint state: base pose, head kinematics, the believed extrinsic.
+    /// `T_world_rgb` from the published joint state: base pose, head kinematics, the believed mounting and
+    /// extrinsic.
     pub fn t_world_rgb(&self, joints: &JointState) -> anyhow::Result<Isometry3<f64>> {
         let mut q = self.sys.tree.zero_q();
         for (name, &value) in joints.names.iter().zip(&joints.positions) {
@@ -133,7 +198,7 @@ impl Perceiver {
                 q[i] = value;
             }
         }
-        let t_base_ir = self.sys.tree.link_pose(&q, self.sys.links.kinect_ir);
+        let t_base_ir = self.sys.tree.link_pose(&q, self.sys.links.head_tilt) * self.t_tilt_ir;
         Ok(self.t_world_base * t_base_ir * self.rig.t_ir_rgb)
     }
 

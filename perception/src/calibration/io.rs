@@ -2,6 +2,7 @@
 //!
 //! ```toml
 //! format = 1
+//! device = "sim-kinect1-device-0"   # optional: which unit this calibrates
 //! head_link = "head_tilt_link"
 //! flange_link = "iiwa_flange"
 //! [ir.intrinsics]      # width height fx fy cx cy (px)
@@ -90,6 +91,10 @@ pub struct ResidualsToml {
 pub struct CalibrationFile {
     /// Layout version ([`FORMAT_VERSION`]).
     pub format: u32,
+    /// Which unit was calibrated (a serial number; the simulator writes `sim-kinect1-device-<seed>`), so a
+    /// cached file is never applied to another device. Optional in the file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub device: Option<String>,
     /// Link the camera mountings are relative to (`head_tilt_link`).
     pub head_link: String,
     /// Link the target mount is relative to (`iiwa_flange`).
@@ -126,6 +131,7 @@ impl CalibrationFile {
     pub fn from_fit(params: &CalibrationParams, report: &FitReport, target: &CharucoTarget) -> Self {
         Self {
             format: FORMAT_VERSION,
+            device: None,
             head_link: robots::models::names::HEAD_TILT.into(),
             flange_link: robots::models::names::FLANGE.into(),
             ir: params.ir,
@@ -144,6 +150,12 @@ impl CalibrationFile {
             },
             target: target.clone(),
         }
+    }
+
+    /// The same contents labelled as the calibration of unit `device`.
+    pub fn with_device(mut self, device: &str) -> Self {
+        self.device = Some(device.to_string());
+        self
     }
 
     /// Writes the file.
@@ -217,6 +229,22 @@ impl CalibrationFile {
 }
 
 impl Calibration {
+    /// Checks that this calibration is of unit `device` (`path` names the file in the error); a file without
+    /// a `device` field is rejected too, since nothing says which unit it belongs to.
+    pub fn expect_device(&self, device: &str, path: &Path) -> Result<(), CalibrationError> {
+        match &self.file.device {
+            Some(d) if d == device => Ok(()),
+            found => Err(CalibrationError::BadValue {
+                path: path.to_path_buf(),
+                field: "device".into(),
+                message: format!(
+                    "this calibration is of device {}, not {device}",
+                    found.as_deref().map(|d| format!("`{d}`")).unwrap_or_else(|| "(unnamed)".into())
+                ),
+            }),
+        }
+    }
+
     /// `rig` with the calibrated cameras and IR-to-RGB pose (projector and range kept).
     pub fn apply_to_rig(&self, rig: &Kinect1Rig) -> Kinect1Rig {
         Kinect1Rig { ir: self.params.ir, rgb: self.params.rgb, t_ir_rgb: self.params.t_ir_rgb(), ..*rig }

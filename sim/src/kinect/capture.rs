@@ -133,6 +133,26 @@ impl Kinect1Sim {
             let t_world_projector = t_world_ir * rig.t_ir_projector;
             render_view(scene, &self.projector_camera(), &t_world_projector, &RenderOptions::depth_only())
         });
+        self.capture_from_views(scene, t_world_ir, CaptureViews { ir, rgb, projector }, index, time_s, joints)
+    }
+
+    /// The sensor frame and ground truth from renders made elsewhere (e.g. by the GPU renderer): `views.ir`
+    /// from the IR camera at `t_world_ir` (normals on, shading off), `views.rgb` from the RGB camera at
+    /// `t_world_ir * rig.t_ir_rgb` (shading on), `views.projector` from [`Kinect1Sim::projector_camera`] at
+    /// `t_world_ir * rig.t_ir_projector` (depth only; `None` in ideal mode). The noise model is the same as
+    /// [`Kinect1Sim::capture`]'s.
+    pub fn capture_from_views(
+        &self,
+        scene: &RenderScene,
+        t_world_ir: &Isometry3<f64>,
+        views: CaptureViews,
+        index: u64,
+        time_s: f64,
+        joints: JointState,
+    ) -> (Frame, FrameTruth, CaptureViews) {
+        let rig = &self.rig;
+        let t_world_rgb = t_world_ir * rig.t_ir_rgb;
+        let CaptureViews { ir, rgb, projector } = views;
         let depth_mm = self.depth_image(&ir, projector.as_ref(), index);
         let rgb_image = self.rgb_image(&rgb, index);
         let (iw, ih) = (ir.width, ir.height);
