@@ -18,7 +18,8 @@ fn icp_benches(c: &mut Criterion) {
         if case.source.len() > 100_000 {
             g.sample_size(10);
         }
-        for (label, method) in [("point_to_plane", IcpMethod::PointToPlane), ("point_to_point", IcpMethod::PointToPoint)]
+        for (label, method) in
+            [("point_to_plane", IcpMethod::PointToPlane), ("point_to_point", IcpMethod::PointToPoint)]
         {
             // One registration including the target's kd-tree build (as Open3D builds it in every call).
             g.bench_function(label, |b| b.iter(|| black_box(register_case(case, method).unwrap())));

@@ -67,15 +67,22 @@ fn table_region(s: &Surfel) -> bool {
     (0.35..1.15).contains(&p[0]) && (-0.6..0.6).contains(&p[1]) && (0.70..1.3).contains(&p[2])
 }
 
-fn run_and_score(
-    seq: &Sequence,
-    nominal: &Kinect1Rig,
-    params: FusionParams,
-) -> (f64, perception::fusion::eval::SurfaceScore, usize) {
+/// What one run over a sequence gave.
+struct Scored {
+    ate: perception::fusion::eval::AteReport,
+    surface: perception::fusion::eval::SurfaceScore,
+    surfels: usize,
+    stable: usize,
+    peak_surfels: usize,
+}
+
+fn run_and_score(seq: &Sequence, nominal: &Kinect1Rig, params: FusionParams) -> Scored {
+    let threshold = params.confidence_threshold;
     let mut fusion = Fusion::new(&SensorSetup::kinect(nominal), params).unwrap();
     fusion.set_initial_pose(seq.frames[0].1.t_world_ir);
+    let mut peak_surfels = 0;
     for (k, (frame, truth)) in seq.frames.iter().enumerate() {
-        fusion
+        let r = fusion
             .process(&FrameInput {
                 index: frame.index,
                 time_s: frame.time_s,
@@ -86,10 +93,11 @@ fn run_and_score(
                 t_world_prior: Some(seq.priors[k]),
             })
             .unwrap();
+        peak_surfels = peak_surfels.max(r.surfels);
     }
     let est: Vec<Isometry3<f64>> = fusion.trajectory().iter().map(|t| t.1).collect();
     let reference: Vec<Isometry3<f64>> = seq.frames.iter().map(|f| f.1.t_world_ir).collect();
-    let a = ate(&est, &reference, false).unwrap();
+    let ate = ate(&est, &reference, false).unwrap();
     let meshes: Vec<(scenes::TriMesh, u8)> = seq
         .render
         .items
@@ -102,36 +110,74 @@ fn run_and_score(
         .collect();
     let truth = MeshTruth::new(&meshes, 0.002, 1);
     let surfels: Vec<Surfel> = fusion.map().surfels().iter().filter(|s| table_region(s)).copied().collect();
-    let s = score_surface(&surfels, fusion.params().confidence_threshold, |p| truth.nearest(p));
-    (a.rmse_m * 1e3, s, fusion.map().len())
+    let surface = score_surface(&surfels, threshold, |p| truth.nearest(p));
+    Scored {
+        ate,
+        surface,
+        surfels: fusion.map().len(),
+        stable: fusion.map().count_stable(threshold),
+        peak_surfels,
+    }
 }
 
+/// The issue's 300-frame head sweep over the oil-change scene at 320x240 (the full-resolution run is the
+/// ignored test below): no drift beyond the ATE bound over the whole sweep, an accurate surface and labels,
+/// and a map that stays bounded (unstable surfels removed, no duplicates piling up).
 #[test]
-fn oil_change_head_sweep_fuses_accurately() {
-    let seq = render_sequence(60, 2.0, 3);
+fn oil_change_300_frames_bounded_map_and_no_drift() {
+    let seq = render_sequence(300, 2.0, 3);
     let params = FusionParams { init: InitMode::PriorMotion, ..FusionParams::default() };
-    // Labels and colour registered with the nominal rig while the frames come from the perturbed device: the
-    // calibration error (focal lengths up to 4 px off) scales the reconstruction by up to 0.7 %.
-    let nominal = scaled(&Kinect1Rig::nominal(), 2.0);
-    let (ate_nom, s_nom, _) = run_and_score(&seq, &nominal, params.clone());
-    println!("oil_change 60 frames 320x240, nominal rig: ATE {ate_nom:.2} mm, {s_nom:?}");
     // The true rig (an oracle calibration): what fusion itself achieves.
-    let (ate_mm, s, n) = run_and_score(&seq, &seq.frames[0].1.rig, params);
-    println!("oil_change 60 frames 320x240, true rig (oracle): ATE {ate_mm:.2} mm, {n} surfels, {s:?}");
-    assert!(ate_mm <= 5.0, "ATE {ate_mm} mm");
-    assert!(s.median_mm <= 2.0, "{s:?}");
-    assert!(s.label_accuracy >= 0.97, "{s:?}");
+    let r = run_and_score(&seq, &seq.frames[0].1.rig, params);
+    println!(
+        "oil_change 300 frames 320x240, true rig (oracle): ATE {:.2} mm (max {:.2} mm), {} surfels ({} stable, \
+         peak {}), {:?}",
+        r.ate.rmse_m * 1e3,
+        r.ate.max_m * 1e3,
+        r.surfels,
+        r.stable,
+        r.peak_surfels,
+        r.surface
+    );
+    assert!(r.ate.rmse_m <= 5e-3, "ATE {:?}", r.ate);
+    assert!(r.ate.max_m <= 10e-3, "drift: {:?}", r.ate);
+    assert!(r.surface.median_mm <= 2.0, "{:?}", r.surface);
+    assert!(r.surface.label_accuracy >= 0.97, "{:?}", r.surface);
+    // A quarter of the full-resolution bound (150k-300k surfels for the tabletop at 640x480).
+    assert!(r.peak_surfels <= 75_000, "map grew to {} surfels", r.peak_surfels);
+    assert!(r.stable >= 30_000 && r.stable * 10 >= r.surfels * 7, "{} stable of {}", r.stable, r.surfels);
 }
 
-/// The issue's full-size check: 300 frames at 640x480 (slow in a test build; run with `--ignored`).
+/// The issue's full-size check: 300 frames at 640x480, and the nominal rig beside the true one (slow in a
+/// test build: `cargo test --release -p perception --test fusion_sim -- --ignored --nocapture`).
 #[test]
 #[ignore]
 fn oil_change_300_frames_full_resolution() {
     let seq = render_sequence(300, 1.0, 5);
     let params = FusionParams { init: InitMode::PriorMotion, ..FusionParams::default() };
-    let (ate_mm, s, n) = run_and_score(&seq, &seq.frames[0].1.rig, params);
-    println!("oil_change 300 frames 640x480: ATE {ate_mm:.2} mm, {n} surfels, {s:?}");
-    assert!(ate_mm <= 5.0, "ATE {ate_mm} mm");
-    assert!(s.median_mm <= 2.0, "{s:?}");
-    assert!(s.label_accuracy >= 0.99, "{s:?}");
+    // Labels and colour registered with the nominal rig while the frames come from the perturbed device: the
+    // calibration error (focal lengths up to 8 px off) scales the reconstruction by up to 0.7 %.
+    let n = run_and_score(&seq, &Kinect1Rig::nominal(), params.clone());
+    println!(
+        "oil_change 300 frames 640x480, nominal rig: ATE {:.2} mm, {} surfels ({} stable), {:?}",
+        n.ate.rmse_m * 1e3,
+        n.surfels,
+        n.stable,
+        n.surface
+    );
+    let r = run_and_score(&seq, &seq.frames[0].1.rig, params);
+    println!(
+        "oil_change 300 frames 640x480, true rig (oracle): ATE {:.2} mm (max {:.2} mm), {} surfels ({} stable, \
+         peak {}), {:?}",
+        r.ate.rmse_m * 1e3,
+        r.ate.max_m * 1e3,
+        r.surfels,
+        r.stable,
+        r.peak_surfels,
+        r.surface
+    );
+    assert!(r.ate.rmse_m <= 5e-3, "ATE {:?}", r.ate);
+    assert!(r.surface.median_mm <= 2.0, "{:?}", r.surface);
+    assert!(r.surface.label_accuracy >= 0.99, "{:?}", r.surface);
+    assert!(r.peak_surfels <= 300_000, "map grew to {} surfels", r.peak_surfels);
 }

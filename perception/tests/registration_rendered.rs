@@ -187,6 +187,9 @@ fn pruning_on_a_30_frame_sequence_gives_the_same_poses_with_far_fewer_registrati
         tried_pruned += pruned.diagnostics.candidates_tried;
         ms_full += full.diagnostics.timings.total_ms;
         ms_pruned += pruned.diagnostics.timings.total_ms;
+        if std::env::var_os("PRINT_TIMINGS").is_some() {
+            println!("full {:?}\npruned {:?}", full.diagnostics.timings, pruned.diagnostics.timings);
+        }
         n += 1;
         previous = Some(pruned);
     }

@@ -1,15 +1,267 @@
-//! Timing of the whole pipeline on a synthetic 640x480 Kinect sequence, as a table the command line
-//! (`dsr bench fusion`) can print.
+//! Timing of the whole pipeline, per stage, on a sequence held in memory: the synthetic 640x480 tabletop
+//! sweep made here ([`BenchSequence::synthetic`]) or any rendered or recorded sequence the caller fills in
+//! (`dsr bench fusion` renders the default scene with the simulator). The criterion bench
+//! (`perception/benches/fusion.rs`) and the command both use this module.
 
 use nalgebra::{Isometry3, Point3};
 use serde::Serialize;
 
 use super::camera::FusionCamera;
 use super::error::FusionError;
-use super::eval::{ate, score_surface};
+use super::eval::{ate, score_surface, AteReport, SurfaceScore};
 use super::params::{FusionParams, TrackingMode};
-use super::pipeline::{FrameInput, Fusion, SensorSetup};
+use super::pipeline::{FrameInput, Fusion, SensorSetup, StageTimes};
 use super::synthetic::{head_sweep, SyntheticScene};
+
+/// One frame of a benchmark sequence.
+#[derive(Clone, Debug)]
+pub struct BenchFrame {
+    /// Depth image (depth camera).
+    pub depth: robots::sensor::DepthImage,
+    /// Colour image (colour camera of the setup).
+    pub rgb: Option<image::RgbImage>,
+    /// Label image (colour camera of the setup).
+    pub labels: Option<image::GrayImage>,
+    /// True `T_world_camera` (depth camera), for ATE.
+    pub truth: Option<Isometry3<f64>>,
+    /// A prior `T_world_camera` (head kinematics), for the prior init modes.
+    pub prior: Option<Isometry3<f64>>,
+}
+
+/// A sequence held in memory, with its cameras.
+#[derive(Clone, Debug)]
+pub struct BenchSequence {
+    /// What it is, for tables.
+    pub name: String,
+    /// The cameras.
+    pub setup: SensorSetup,
+    /// Metres per depth unit.
+    pub depth_scale_m: f32,
+    /// Frame period, seconds.
+    pub period_s: f64,
+    /// The frames, in order.
+    pub frames: Vec<BenchFrame>,
+}
+
+impl BenchSequence {
+    /// The synthetic tabletop (12 seeded objects) seen by the nominal Kinect1 at 640x480 (lens distortion,
+    /// depth noise σ = `noise_k`·z²) along a head-like sweep of `frames` poses, labels and colour in the RGB
+    /// camera.
+    pub fn synthetic(frames: usize, noise_k: f64, seed: u64) -> (Self, SyntheticScene) {
+        let rig = robots::Kinect1Rig::nominal();
+        let scene = SyntheticScene::tabletop(12, seed);
+        let poses = head_sweep(frames, Point3::new(0.05, 0.1, 1.45), 0.35);
+        let (ir, rgb) = (FusionCamera::new(&rig.ir), FusionCamera::new(&rig.rgb));
+        let frames = poses
+            .iter()
+            .enumerate()
+            .map(|(k, pose)| {
+                let d = scene.render_with(&ir, pose);
+                let c = scene.render_with(&rgb, &(pose * rig.t_ir_rgb));
+                BenchFrame {
+                    depth: d.depth_image(noise_k, seed.wrapping_add(k as u64)),
+                    rgb: Some(c.rgb_image()),
+                    labels: Some(c.label_image()),
+                    truth: Some(*pose),
+                    prior: None,
+                }
+            })
+            .collect();
+        let seq = Self {
+            name: format!("synthetic tabletop, {} frames 640x480", poses.len()),
+            setup: SensorSetup::kinect(&rig),
+            depth_scale_m: 0.001,
+            period_s: 1.0 / 30.0,
+            frames,
+        };
+        (seq, scene)
+    }
+
+    /// The pipeline input of frame `k`.
+    pub fn input(&self, k: usize) -> FrameInput<'_> {
+        let f = &self.frames[k];
+        FrameInput {
+            index: k as u64,
+            time_s: k as f64 * self.period_s,
+            depth: &f.depth,
+            depth_scale_m: self.depth_scale_m,
+            rgb: f.rgb.as_ref(),
+            labels: f.labels.as_ref(),
+            t_world_prior: f.prior,
+        }
+    }
+}
+
+/// One configuration's results.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRun {
+    /// Configuration name (tracking mode and options).
+    pub config: String,
+    /// Frames run.
+    pub frames: usize,
+    /// Per-stage medians over the frames after the first (the first only seeds the map), milliseconds.
+    pub stage_median_ms: StageTimes,
+    /// Median whole-frame time, milliseconds.
+    pub frame_median_ms: f64,
+    /// Mean whole-frame time, milliseconds.
+    pub frame_mean_ms: f64,
+    /// 1 / median frame time.
+    pub frames_per_s: f64,
+    /// Mean Gauss-Newton iterations per tracked frame (all levels).
+    pub mean_iterations: f64,
+    /// Surfels at the end.
+    pub surfels: usize,
+    /// Stable surfels at the end (confidence at least the threshold).
+    pub stable_surfels: usize,
+    /// Largest map size reached.
+    pub peak_surfels: usize,
+    /// Trajectory error against the truth (first pose anchored), when the sequence has truth.
+    pub ate: Option<AteReport>,
+    /// Stable surfels against the true surface, when a truth function was given.
+    pub surface: Option<SurfaceScore>,
+    /// Median frame time per map-size bracket: (bracket, frames, ms).
+    pub by_map_size: Vec<(String, usize, f64)>,
+}
+
+/// Distance to the true surface (metres) and the true label of a world point.
+pub type SurfaceTruth<'a> = &'a (dyn Fn(&Point3<f64>) -> (f64, u8) + Sync);
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+/// Runs fusion with `params` over `seq` once (the map anchored at the first frame's truth, else its prior)
+/// and summarises times, map size and accuracy.
+///
+/// # Errors
+/// Fusion errors of the sequence's frames.
+pub fn run_config(
+    seq: &BenchSequence,
+    params: FusionParams,
+    config: &str,
+    truth: Option<SurfaceTruth>,
+) -> Result<BenchRun, FusionError> {
+    let threshold = params.confidence_threshold;
+    let mut fusion = Fusion::new(&seq.setup, params)?;
+    if let Some(t) = seq.frames.first().and_then(|f| f.truth.or(f.prior)) {
+        fusion.set_initial_pose(t);
+    }
+    let mut times: Vec<StageTimes> = Vec::new();
+    let (mut by_size, mut iterations, mut tracked, mut peak) = (Vec::new(), 0usize, 0usize, 0usize);
+    for k in 0..seq.frames.len() {
+        let r = fusion.process(&seq.input(k))?;
+        peak = peak.max(r.surfels);
+        if k > 0 {
+            times.push(r.times);
+            by_size.push((r.surfels, r.times.total_ms));
+        }
+        if let Some(t) = r.tracking {
+            iterations += t.iterations;
+            tracked += 1;
+        }
+    }
+    let col = |f: fn(&StageTimes) -> f64| median(&times.iter().map(f).collect::<Vec<_>>());
+    let stage_median_ms = StageTimes {
+        filter_ms: col(|t| t.filter_ms),
+        register_ms: col(|t| t.register_ms),
+        pyramid_ms: col(|t| t.pyramid_ms),
+        track_ms: col(|t| t.track_ms),
+        fuse_ms: col(|t| t.fuse_ms),
+        cleanup_ms: col(|t| t.cleanup_ms),
+        predict_ms: col(|t| t.predict_ms),
+        total_ms: col(|t| t.total_ms),
+    };
+    let frame_mean_ms = times.iter().map(|t| t.total_ms).sum::<f64>() / times.len().max(1) as f64;
+    let est: Vec<Isometry3<f64>> = fusion.trajectory().iter().map(|t| t.1).collect();
+    let reference: Option<Vec<Isometry3<f64>>> = seq.frames.iter().map(|f| f.truth).collect();
+    let ate = reference.and_then(|r| ate(&est, &r, false));
+    let surface = truth.map(|t| score_surface(fusion.map().surfels(), threshold, t));
+    let mut brackets = Vec::new();
+    for (lo, hi) in [(0usize, 100_000usize), (100_000, 200_000), (200_000, 300_000), (300_000, usize::MAX)] {
+        let t: Vec<f64> = by_size.iter().filter(|(n, _)| *n >= lo && *n < hi).map(|x| x.1).collect();
+        if !t.is_empty() {
+            let name = if hi == usize::MAX {
+                format!("{}k+", lo / 1000)
+            } else {
+                format!("{}k-{}k", lo / 1000, hi / 1000)
+            };
+            brackets.push((name, t.len(), median(&t)));
+        }
+    }
+    Ok(BenchRun {
+        config: config.to_string(),
+        frames: seq.frames.len(),
+        frame_median_ms: stage_median_ms.total_ms,
+        frame_mean_ms,
+        frames_per_s: 1e3 / stage_median_ms.total_ms,
+        stage_median_ms,
+        mean_iterations: iterations as f64 / tracked.max(1) as f64,
+        surfels: fusion.map().len(),
+        stable_surfels: fusion.map().count_stable(threshold),
+        peak_surfels: peak,
+        ate,
+        surface,
+        by_map_size: brackets,
+    })
+}
+
+/// What to run on a sequence.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchOptions {
+    /// Tracking modes to time (each with `base` otherwise).
+    pub modes: Vec<TrackingMode>,
+    /// Also time the label mode with the exact 2-D bilateral filter.
+    pub exact_filter: bool,
+    /// Also time the label mode with every level-0 pixel tracked (ElasticFusion's full resolution).
+    pub full_level0: bool,
+    /// Parameters of every run (the mode and the options above override theirs).
+    pub base: FusionParams,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        Self {
+            modes: vec![TrackingMode::Icp, TrackingMode::IcpLabel, TrackingMode::IcpRgb],
+            exact_filter: false,
+            full_level0: false,
+            base: FusionParams::default(),
+        }
+    }
+}
+
+/// Runs every configuration of `opts` on `seq`.
+///
+/// # Errors
+/// Fusion errors of the sequence's frames.
+pub fn run_bench(
+    seq: &BenchSequence,
+    opts: &BenchOptions,
+    truth: Option<SurfaceTruth>,
+) -> Result<Vec<BenchRun>, FusionError> {
+    let mut configs: Vec<(String, FusionParams)> = opts
+        .modes
+        .iter()
+        .map(|&mode| (mode.name().to_string(), FusionParams { mode, ..opts.base.clone() }))
+        .collect();
+    let label = FusionParams { mode: TrackingMode::IcpLabel, ..opts.base.clone() };
+    if opts.exact_filter {
+        configs.push((
+            "icp+label, exact 13x13 bilateral".into(),
+            FusionParams { bilateral_exact: true, ..label.clone() },
+        ));
+    }
+    if opts.full_level0 {
+        configs
+            .push(("icp+label, full-resolution level 0".into(), FusionParams { level0_stride: 1, ..label }));
+    }
+    configs.into_iter().map(|(name, params)| run_config(seq, params, &name, truth)).collect()
+}
 
 /// One figure of the benchmark table.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -22,138 +274,41 @@ pub struct BenchRow {
     pub unit: &'static str,
 }
 
-/// What to run.
-#[derive(Clone, Debug, PartialEq)]
-pub struct BenchOptions {
-    /// Frames of the sweep.
-    pub frames: usize,
-    /// Tracking modes to time.
-    pub modes: Vec<TrackingMode>,
-    /// Depth noise coefficient (σ = k·z²), 1/m.
-    pub noise_k: f64,
-    /// Seed of scene and noise.
-    pub seed: u64,
-    /// Also time the exact 2-D bilateral filter.
-    pub exact_filter: bool,
-}
-
-impl Default for BenchOptions {
-    fn default() -> Self {
-        Self {
-            frames: 90,
-            modes: vec![TrackingMode::Icp, TrackingMode::IcpLabel, TrackingMode::IcpRgb],
-            noise_k: 1.42e-3,
-            seed: 7,
-            exact_filter: true,
-        }
-    }
-}
-
-struct RenderedFrame {
-    depth: robots::sensor::DepthImage,
-    rgb: image::RgbImage,
-    labels: image::GrayImage,
-    truth: Isometry3<f64>,
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v[v.len() / 2]
-    }
-}
-
-/// Renders the synthetic tabletop sweep (nominal Kinect1, 640x480, lens distortion, depth noise) and runs
-/// fusion on it once per mode, returning per-frame times (median over frames after the first), frame
-/// rate, stage split, map size, ATE and surface error, and the frame time per map-size bracket.
-///
-/// # Errors
-/// Fusion errors (none expected on the synthetic data).
-pub fn run_bench(opts: &BenchOptions) -> Result<Vec<BenchRow>, FusionError> {
-    let rig = robots::Kinect1Rig::nominal();
-    let scene = SyntheticScene::tabletop(12, opts.seed);
-    let poses = head_sweep(opts.frames, Point3::new(0.05, 0.1, 1.45), 0.35);
-    let (ir, rgb) = (FusionCamera::new(&rig.ir), FusionCamera::new(&rig.rgb));
-    let frames: Vec<RenderedFrame> = poses
-        .iter()
-        .enumerate()
-        .map(|(k, pose)| {
-            let d = scene.render_with(&ir, pose);
-            let c = scene.render_with(&rgb, &(pose * rig.t_ir_rgb));
-            RenderedFrame {
-                depth: d.depth_image(opts.noise_k, opts.seed.wrapping_add(k as u64)),
-                rgb: c.rgb_image(),
-                labels: c.label_image(),
-                truth: *pose,
-            }
-        })
-        .collect();
+/// The runs as a flat table (name, value, unit), stage split first.
+pub fn rows(runs: &[BenchRun]) -> Vec<BenchRow> {
     let mut rows = Vec::new();
     let mut row = |name: String, value: f64, unit: &'static str| rows.push(BenchRow { name, value, unit });
-    let mut configs: Vec<(TrackingMode, bool)> = opts.modes.iter().map(|&m| (m, false)).collect();
-    if opts.exact_filter {
-        configs.push((TrackingMode::IcpLabel, true));
-    }
-    let threads = rayon::current_num_threads() as f64;
-    row("rayon threads".into(), threads, "");
-    for (mode, exact) in configs {
-        let params = FusionParams { mode, bilateral_exact: exact, ..FusionParams::default() };
-        let mut fusion = Fusion::new(&SensorSetup::kinect(&rig), params)?;
-        fusion.set_initial_pose(frames[0].truth);
-        let (mut total, mut prep, mut trk, mut fuse, mut pred) = (vec![], vec![], vec![], vec![], vec![]);
-        let mut by_size: Vec<(usize, f64)> = Vec::new();
-        for (k, f) in frames.iter().enumerate() {
-            let r = fusion.process(&FrameInput {
-                index: k as u64,
-                time_s: k as f64 / 30.0,
-                depth: &f.depth,
-                depth_scale_m: 0.001,
-                rgb: Some(&f.rgb),
-                labels: Some(&f.labels),
-                t_world_prior: None,
-            })?;
-            if k > 0 {
-                total.push(r.times.total_ms);
-                prep.push(r.times.prepare_ms);
-                trk.push(r.times.track_ms);
-                fuse.push(r.times.fuse_ms);
-                pred.push(r.times.predict_ms);
-                by_size.push((r.surfels, r.times.total_ms));
-            }
+    row("rayon threads".into(), rayon::current_num_threads() as f64, "");
+    for r in runs {
+        let tag = &r.config;
+        let s = &r.stage_median_ms;
+        row(format!("{tag}: frame time, median"), r.frame_median_ms, "ms");
+        row(format!("{tag}: frame rate (1 / median)"), r.frames_per_s, "Hz");
+        for (name, v) in [
+            ("depth + bilateral filter", s.filter_ms),
+            ("colour/label registration", s.register_ms),
+            ("vertex/normal pyramid", s.pyramid_ms),
+            ("tracking (association + 6x6 GN)", s.track_ms),
+            ("fusion (association + averaging)", s.fuse_ms),
+            ("clean-up (unstable, duplicates)", s.cleanup_ms),
+            ("prediction (surfel splatting)", s.predict_ms),
+        ] {
+            row(format!("{tag}:   {name}"), v, "ms");
         }
-        let tag = format!("{}{}", mode.name(), if exact { ", exact 13x13 bilateral" } else { "" });
-        let med = median(&mut total.clone());
-        row(format!("{tag}: frame time, median"), med, "ms");
-        row(format!("{tag}: frame rate (1 / median)"), 1e3 / med, "Hz");
-        row(format!("{tag}:   prepare (depth, filter, registration, pyramid)"), median(&mut prep), "ms");
-        row(format!("{tag}:   tracking"), median(&mut trk), "ms");
-        row(format!("{tag}:   fusion + clean-up"), median(&mut fuse), "ms");
-        row(format!("{tag}:   prediction"), median(&mut pred), "ms");
-        row(format!("{tag}: surfels at the end"), fusion.map().len() as f64, "");
-        let est: Vec<Isometry3<f64>> = fusion.trajectory().iter().map(|t| t.1).collect();
-        let truth: Vec<Isometry3<f64>> = frames.iter().map(|f| f.truth).collect();
-        if let Some(a) = ate(&est, &truth, false) {
+        row(format!("{tag}: GN iterations per frame, mean"), r.mean_iterations, "");
+        row(format!("{tag}: surfels at the end"), r.surfels as f64, "");
+        row(format!("{tag}: stable surfels at the end"), r.stable_surfels as f64, "");
+        row(format!("{tag}: peak surfels"), r.peak_surfels as f64, "");
+        if let Some(a) = &r.ate {
             row(format!("{tag}: ATE RMSE"), a.rmse_m * 1e3, "mm");
         }
-        let s = score_surface(fusion.map().surfels(), fusion.params().confidence_threshold, |p| {
-            scene.nearest_surface(p)
-        });
-        row(format!("{tag}: surface error median (stable surfels)"), s.median_mm, "mm");
-        for (lo, hi) in
-            [(0usize, 100_000usize), (100_000, 200_000), (200_000, 300_000), (300_000, usize::MAX)]
-        {
-            let mut t: Vec<f64> = by_size.iter().filter(|(n, _)| *n >= lo && *n < hi).map(|x| x.1).collect();
-            if !t.is_empty() {
-                let hi_s = if hi == usize::MAX { "+".to_string() } else { format!("-{}k", hi / 1000) };
-                row(
-                    format!("{tag}: frame time, map {}k{hi_s} surfels ({} frames)", lo / 1000, t.len()),
-                    median(&mut t),
-                    "ms",
-                );
-            }
+        if let Some(sf) = &r.surface {
+            row(format!("{tag}: surface error median (stable surfels)"), sf.median_mm, "mm");
+            row(format!("{tag}: label accuracy (stable surfels)"), sf.label_accuracy * 100.0, "%");
+        }
+        for (name, n, ms) in &r.by_map_size {
+            row(format!("{tag}: frame time, map {name} surfels ({n} frames)"), *ms, "ms");
         }
     }
-    Ok(rows)
+    rows
 }

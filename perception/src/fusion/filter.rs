@@ -34,23 +34,30 @@ impl BilateralFilter {
             }
         }
         let n = (3.0 * sigma_m / LUT_STEP_M).ceil() as usize + 1;
-        let range_lut = (0..n)
+        // The last entry is 0: every difference beyond 3 σ_r lands on it (the index is clamped), so the
+        // inner loops have no branch.
+        let range_lut = (0..=n)
             .map(|i| {
                 let d = i as f32 * LUT_STEP_M;
-                (-(d * d) / (2.0 * sigma_m * sigma_m)).exp()
+                if i == n {
+                    0.0
+                } else {
+                    (-(d * d) / (2.0 * sigma_m * sigma_m)).exp()
+                }
             })
             .collect();
         Self { radius, spatial, spatial_2d, range_lut, exact }
     }
 
-    #[inline]
-    fn range_weight(&self, d: f32) -> f32 {
-        let i = (d.abs() * (1.0 / LUT_STEP_M)) as usize;
-        if i < self.range_lut.len() {
-            self.range_lut[i]
-        } else {
-            0.0
-        }
+    /// Range weight of a depth difference `d` (metres) times the validity of the neighbour `neighbour`
+    /// (0 for an invalid pixel), without branches.
+    #[inline(always)]
+    fn range_weight(&self, d: f32, neighbour: f32) -> f32 {
+        let last = self.range_lut.len() - 1;
+        // The saturating cast sends huge differences (and NaN) to a large index or 0; both are clamped.
+        let i = ((d.abs() * (1.0 / LUT_STEP_M)) as usize).min(last);
+        let valid = if neighbour > 0.0 { 1.0 } else { 0.0 };
+        self.range_lut[i] * valid
     }
 
     /// Filters `depth` (metres, row-major `width` x `height`, 0 invalid) into `out`; `scratch` holds the
@@ -78,38 +85,40 @@ impl BilateralFilter {
                 let (lo, hi) =
                     ((u as isize - r).max(0) as usize, (u as isize + r).min(width as isize - 1) as usize);
                 let (mut sw, mut sd) = (0.0f32, 0.0f32);
-                for (q, &d) in row[lo..=hi].iter().enumerate() {
-                    if d > 0.0 {
-                        let w = self.spatial[(lo + q) + self.radius - u] * self.range_weight(d - c);
-                        sw += w;
-                        sd += w * d;
-                    }
+                let spatial = &self.spatial[lo + self.radius - u..];
+                for (&d, &ws) in row[lo..=hi].iter().zip(spatial) {
+                    let w = ws * self.range_weight(d - c, d);
+                    sw += w;
+                    sd += w * d;
                 }
                 *o = sd / sw;
             }
         });
-        // Columns, range weights against the original centre depth.
-        out.par_chunks_mut(width).enumerate().for_each(|(v, row_out)| {
-            let (lo, hi) =
-                ((v as isize - r).max(0) as usize, (v as isize + r).min(height as isize - 1) as usize);
-            for (u, o) in row_out.iter_mut().enumerate() {
-                let c = depth[v * width + u];
-                if c <= 0.0 {
-                    *o = 0.0;
-                    continue;
-                }
-                let (mut sw, mut sd) = (0.0f32, 0.0f32);
+        // Columns, range weights against the original centre depth; rows of the window outer so the inner
+        // loop runs along memory.
+        let scratch = &*scratch;
+        out.par_chunks_mut(width).enumerate().for_each_init(
+            || (vec![0.0f32; width], vec![0.0f32; width]),
+            |(sw, sd), (v, row_out)| {
+                let (lo, hi) =
+                    ((v as isize - r).max(0) as usize, (v as isize + r).min(height as isize - 1) as usize);
+                let centre = &depth[v * width..(v + 1) * width];
+                sw.fill(0.0);
+                sd.fill(0.0);
                 for q in lo..=hi {
-                    let d = scratch[q * width + u];
-                    if d > 0.0 {
-                        let w = self.spatial[q + self.radius - v] * self.range_weight(d - c);
-                        sw += w;
-                        sd += w * d;
+                    let ws = self.spatial[q + self.radius - v];
+                    let src = &scratch[q * width..(q + 1) * width];
+                    for (((a, b), &d), &c) in sw.iter_mut().zip(sd.iter_mut()).zip(src).zip(centre) {
+                        let w = ws * self.range_weight(d - c, d);
+                        *a += w;
+                        *b += w * d;
                     }
                 }
-                *o = sd / sw;
-            }
-        });
+                for (((o, &c), &a), &b) in row_out.iter_mut().zip(centre).zip(sw.iter()).zip(sd.iter()) {
+                    *o = if c > 0.0 { b / a } else { 0.0 };
+                }
+            },
+        );
     }
 
     fn apply_exact(&self, depth: &[f32], width: usize, height: usize, out: &mut [f32]) {
@@ -132,11 +141,9 @@ impl BilateralFilter {
                     let drow = &depth[q * width..];
                     for p in ulo..=uhi {
                         let d = drow[p];
-                        if d > 0.0 {
-                            let w = srow[p + self.radius - u] * self.range_weight(d - c);
-                            sw += w;
-                            sd += w * d;
-                        }
+                        let w = srow[p + self.radius - u] * self.range_weight(d - c, d);
+                        sw += w;
+                        sd += w * d;
                     }
                 }
                 *o = sd / sw;

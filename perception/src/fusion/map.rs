@@ -45,11 +45,18 @@ pub struct FuseStats {
     pub removed: usize,
 }
 
-/// The map: every surfel, plus per-surfel scratch reused between frames.
+/// The map: every surfel, plus per-surfel and per-pixel scratch reused between frames.
 #[derive(Debug, Default)]
 pub struct SurfelMap {
     surfels: Vec<Surfel>,
+    /// Per surfel: the best claiming pixel of this frame (key << 32 | pixel), `u64::MAX` when none; left all
+    /// `u64::MAX` between frames.
     claims: Vec<AtomicU64>,
+    /// Per pixel: this frame's measurement in the world frame.
+    meas: Vec<Measurement>,
+    /// Per pixel: ElasticFusion's radial weight exp(-γ²/2σ²) and the σ it was made for.
+    weights: Vec<f32>,
+    weights_sigma: f32,
 }
 
 /// What one pixel becomes.
@@ -57,6 +64,7 @@ const STATUS_SKIP: u8 = 0;
 const STATUS_MATCHED: u8 = 1;
 const STATUS_NEW: u8 = 2;
 
+#[derive(Clone, Copy, Debug, Default)]
 struct Measurement {
     p: [f32; 3],
     n: [f32; 3],
@@ -95,37 +103,33 @@ impl SurfelMap {
         self.surfels.extend_from_slice(surfels);
     }
 
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    fn measurement(
-        camera: &FusionCamera,
-        m: &Measurements,
-        i: usize,
-        t_world_cur: &Rigid32,
-        centre: [f32; 2],
-        inv_half_diag2: f32,
-        weight_sigma: f32,
-    ) -> Option<Measurement> {
-        let z = m.depth_m[i];
-        let n = m.normal[i];
-        if z <= 0.0 || !is_valid_normal(n) || n[2].abs() < MIN_ABS_NZ {
-            return None;
+    /// The radial weight table of `camera` for `sigma` (rebuilt only when either changes).
+    fn prepare_weights(&mut self, camera: &FusionCamera, sigma: f32) {
+        let (w, h) = (camera.width(), camera.height());
+        if self.weights.len() == w * h && self.weights_sigma == sigma {
+            return;
         }
-        let w = camera.width();
-        let (u, v) = ((i % w) as f32, (i / w) as f32);
-        let r = camera.ray(i);
-        let p = t_world_cur.apply([r[0] * z, r[1] * z, z]);
-        let n_world = t_world_cur.rotate(n);
-        let f = 0.5 * (camera.levels[0].fx + camera.levels[0].fy);
-        let radius = std::f32::consts::SQRT_2 * z / f / n[2].abs();
-        let gamma2 = ((u - centre[0]).powi(2) + (v - centre[1]).powi(2)) * inv_half_diag2;
-        let weight = (-gamma2 / (2.0 * weight_sigma * weight_sigma)).exp();
-        Some(Measurement { p, n: n_world, radius, weight })
+        let centre = [camera.model.intrinsics.cx as f32, camera.model.intrinsics.cy as f32];
+        let inv_half_diag2 = 1.0 / (centre[0] * centre[0] + centre[1] * centre[1]).max(1.0);
+        self.weights = (0..w * h)
+            .map(|i| {
+                let (u, v) = ((i % w) as f32, (i / w) as f32);
+                let gamma2 = ((u - centre[0]).powi(2) + (v - centre[1]).powi(2)) * inv_half_diag2;
+                (-gamma2 / (2.0 * sigma * sigma)).exp()
+            })
+            .collect();
+        self.weights_sigma = sigma;
+        self.meas = vec![Measurement::default(); w * h];
     }
 
     /// Fuses one frame taken at `t_world_cur` (`T_world_ir`). `index` is the predicted view's surfel index
     /// map, rendered at `t_world_pred` (empty: no prediction, every measurement makes a surfel). `status` is a
     /// per-pixel scratch buffer.
+    ///
+    /// Association is radius-aware: a measurement fuses into a surfel of the 3x3 index-map neighbourhood of
+    /// its predicted pixel when it lies on the surfel's disc (within the depth-noise tolerance along the
+    /// normal and 1.5 radii across it) with normals within `fuse_max_angle_rad`; of several, the laterally
+    /// nearest; each surfel takes its laterally nearest measurement only.
     #[allow(clippy::too_many_arguments)]
     pub fn fuse(
         &mut self,
@@ -139,70 +143,82 @@ impl SurfelMap {
         status: &mut [u8],
     ) -> FuseStats {
         let (w, h) = (camera.width(), camera.height());
+        self.prepare_weights(camera, params.weight_sigma);
         let cur = Rigid32::from_isometry(t_world_cur);
         let rel = Rigid32::from_isometry(&(t_world_pred.inverse() * t_world_cur));
-        let centre = [camera.model.intrinsics.cx as f32, camera.model.intrinsics.cy as f32];
-        let inv_half_diag2 = 1.0 / (centre[0] * centre[0] + centre[1] * centre[1]).max(1.0);
-        let sigma = params.weight_sigma;
         let cos_max = params.fuse_max_angle_rad.cos();
         let have_pred = !index.is_empty();
+        let f = 0.5 * (camera.levels[0].fx + camera.levels[0].fy);
+        let radius_k = std::f32::consts::SQRT_2 / f;
         if self.claims.len() < self.surfels.len() {
             self.claims.resize_with(self.surfels.len(), || AtomicU64::new(u64::MAX));
         }
         let claims = &self.claims[..self.surfels.len()];
-        claims.par_iter().for_each(|c| c.store(u64::MAX, Ordering::Relaxed));
         let surfels = &self.surfels;
+        let weights = &self.weights;
         let matched: usize = status
             .par_chunks_mut(w)
+            .zip(self.meas.par_chunks_mut(w))
             .enumerate()
-            .map(|(v, row)| {
+            .map(|(v, (row, mrow))| {
                 let mut matched = 0;
-                for (u, st) in row.iter_mut().enumerate() {
+                for (u, (st, out)) in row.iter_mut().zip(mrow.iter_mut()).enumerate() {
                     let i = v * w + u;
-                    let Some(meas) = Self::measurement(camera, m, i, &cur, centre, inv_half_diag2, sigma)
-                    else {
+                    let z = m.depth_m[i];
+                    let n = m.normal[i];
+                    if z <= 0.0 || !is_valid_normal(n) || n[2].abs() < MIN_ABS_NZ {
                         *st = STATUS_SKIP;
                         continue;
+                    }
+                    let r = camera.ray(i);
+                    let pc = [r[0] * z, r[1] * z, z];
+                    let meas = Measurement {
+                        p: cur.apply(pc),
+                        n: cur.rotate(n),
+                        radius: radius_k * z / n[2].abs(),
+                        weight: weights[i],
                     };
+                    *out = meas;
                     if !have_pred {
                         *st = STATUS_NEW;
                         continue;
                     }
-                    let z = m.depth_m[i];
                     let tol = params.fuse_min_distance_m.max(3.0 * params.depth_noise_k * z * z);
-                    let r = camera.ray(i);
-                    let p_pred = rel.apply([r[0] * z, r[1] * z, z]);
+                    let p_pred = rel.apply(pc);
                     let mut best: Option<(u32, u32)> = None;
                     if let Some(px) = camera.project(p_pred) {
-                        let (cu, cv) = (px[0].round() as i64, px[1].round() as i64);
-                        let check = |pu: i64, pv: i64| -> Option<(u32, u32)> {
-                            if pu < 0 || pv < 0 || pu >= w as i64 || pv >= h as i64 {
-                                return None;
-                            }
-                            let s_idx = index[pv as usize * w + pu as usize];
-                            if s_idx == NO_SURFEL {
-                                return None;
-                            }
-                            let s = &surfels[s_idx as usize];
-                            let d = sub(meas.p, s.position);
-                            let dn = dot(d, s.normal);
-                            if dn.abs() > tol || dot(meas.n, s.normal) < cos_max {
-                                return None;
-                            }
-                            let lat = (dot(d, d) - dn * dn).max(0.0).sqrt();
-                            if lat > 1.5 * s.radius.max(meas.radius) {
-                                return None;
-                            }
-                            Some(((lat * 1e5).min(4.0e9) as u32, s_idx))
-                        };
-                        best = check(cu, cv);
-                        if best.is_none() {
-                            for (du, dv) in
-                                [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)]
-                            {
-                                if let Some(c) = check(cu + du, cv + dv) {
-                                    if best.is_none_or(|(k, _)| c.0 < k) {
-                                        best = Some(c);
+                        if px[0] >= -0.5 && px[1] >= -0.5 {
+                            let (cu, cv) = ((px[0] + 0.5) as i64, (px[1] + 0.5) as i64);
+                            let check = |pu: i64, pv: i64| -> Option<(u32, u32)> {
+                                if pu < 0 || pv < 0 || pu >= w as i64 || pv >= h as i64 {
+                                    return None;
+                                }
+                                let s_idx = index[pv as usize * w + pu as usize];
+                                if s_idx == NO_SURFEL {
+                                    return None;
+                                }
+                                let s = &surfels[s_idx as usize];
+                                let d = sub(meas.p, s.position);
+                                let dn = dot(d, s.normal);
+                                if dn.abs() > tol || dot(meas.n, s.normal) < cos_max {
+                                    return None;
+                                }
+                                let lat2 = (dot(d, d) - dn * dn).max(0.0);
+                                let reach = 1.5 * s.radius.max(meas.radius);
+                                if lat2 > reach * reach {
+                                    return None;
+                                }
+                                Some(((lat2.sqrt() * 1e5).min(4.0e9) as u32, s_idx))
+                            };
+                            best = check(cu, cv);
+                            if best.is_none() {
+                                for (du, dv) in
+                                    [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)]
+                                {
+                                    if let Some(c) = check(cu + du, cv + dv) {
+                                        if best.is_none_or(|(k, _)| c.0 < k) {
+                                            best = Some(c);
+                                        }
                                     }
                                 }
                             }
@@ -212,8 +228,13 @@ impl SurfelMap {
                         Some((key, s_idx)) => {
                             *st = STATUS_MATCHED;
                             matched += 1;
-                            claims[s_idx as usize]
-                                .fetch_min(((key as u64) << 32) | i as u64, Ordering::Relaxed);
+                            let claim = ((key as u64) << 32) | i as u64;
+                            let c = &claims[s_idx as usize];
+                            // A plain load first: most surfels are claimed once, and a failed compare is
+                            // much cheaper than the locked read-modify-write.
+                            if claim < c.load(Ordering::Relaxed) {
+                                c.fetch_min(claim, Ordering::Relaxed);
+                            }
                         }
                         None => *st = STATUS_NEW,
                     }
@@ -224,19 +245,20 @@ impl SurfelMap {
 
         let radius_growth = 1.1f32;
         let cap = params.label_histogram_cap;
+        let meas = &self.meas;
         let updated: usize = self
             .surfels
             .par_iter_mut()
             .zip(claims.par_iter())
+            .with_min_len(4096)
             .map(|(s, c)| {
-                let key = c.load(Ordering::Relaxed);
+                // Taking the claim also resets it for the next frame.
+                let key = c.swap(u64::MAX, Ordering::Relaxed);
                 if key == u64::MAX {
                     return 0;
                 }
                 let i = (key & 0xffff_ffff) as usize;
-                let Some(meas) = Self::measurement(camera, m, i, &cur, centre, inv_half_diag2, sigma) else {
-                    return 0;
-                };
+                let meas = &meas[i];
                 let c0 = s.confidence;
                 let c1 = c0 + meas.weight;
                 if meas.radius <= radius_growth * s.radius {
@@ -257,7 +279,7 @@ impl SurfelMap {
                     if m.has_color {
                         let col = m.colors[i];
                         for (sc, &c) in s.color.iter_mut().zip(&col) {
-                            *sc = (a * *sc as f32 + b * c as f32).round() as u8;
+                            *sc = (a * *sc as f32 + b * c as f32 + 0.5) as u8;
                         }
                     }
                 }
@@ -272,13 +294,13 @@ impl SurfelMap {
             .sum();
 
         let before = self.surfels.len();
+        let new = status.iter().filter(|&&st| st == STATUS_NEW).count();
+        self.surfels.reserve(new);
         for (i, &st) in status.iter().enumerate() {
             if st != STATUS_NEW {
                 continue;
             }
-            let Some(meas) = Self::measurement(camera, m, i, &cur, centre, inv_half_diag2, sigma) else {
-                continue;
-            };
+            let meas = &meas[i];
             let mut s = Surfel {
                 position: meas.p,
                 radius: meas.radius,

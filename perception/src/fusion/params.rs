@@ -73,6 +73,9 @@ pub struct FusionParams {
     pub track_raw_vertices: bool,
     /// Gauss-Newton iterations per pyramid level, fine to coarse (ElasticFusion 4, 5, 10).
     pub iterations: [usize; PYRAMID_LEVELS],
+    /// Pixel stride of the finest tracking level, in rows and columns (1: every pixel, as ElasticFusion on a
+    /// GPU; 2: a quarter of the pixels, staggered, against the full-resolution model).
+    pub level0_stride: usize,
     /// ICP association distance, metres (0.10).
     pub icp_max_distance_m: f32,
     /// ICP normal angle limit, radians (20 degrees).
@@ -121,13 +124,14 @@ impl Default for FusionParams {
             bilateral_exact: false,
             track_raw_vertices: true,
             iterations: [4, 5, 10],
+            level0_stride: 2,
             icp_max_distance_m: 0.10,
             icp_max_angle_rad: 20f32.to_radians(),
             icp_huber_m: 0.003,
             icp_weight: 10.0,
             label_intensity_scale: 1.0,
             image_huber: 0.5,
-            convergence_eps: 1e-6,
+            convergence_eps: 1e-5,
             min_correspondences: 200,
             confidence_threshold: 10.0,
             unstable_window_frames: 20,
@@ -165,6 +169,9 @@ impl FusionParams {
                 format!("{} px, {} m", self.bilateral_sigma_px, self.bilateral_sigma_m),
                 "> 0",
             );
+        }
+        if !(1..=8).contains(&self.level0_stride) {
+            return bad("level0_stride", self.level0_stride.to_string(), "1..=8 pixels");
         }
         if self.icp_max_distance_m.is_nan() || self.icp_max_distance_m <= 0.0 {
             return bad("icp_max_distance_m", self.icp_max_distance_m.to_string(), "> 0");

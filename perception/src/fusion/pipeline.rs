@@ -66,13 +66,19 @@ pub struct FrameInput<'a> {
 /// Wall-clock time of each stage of one frame, milliseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct StageTimes {
-    /// Depth conversion, bilateral filter, registration, pyramid.
-    pub prepare_ms: f64,
-    /// Tracking.
+    /// Depth to metres and the bilateral filter.
+    pub filter_ms: f64,
+    /// Labels and colour registered from the colour camera onto the depth pixels.
+    pub register_ms: f64,
+    /// Vertex, normal and intensity maps and their 3-level pyramid.
+    pub pyramid_ms: f64,
+    /// Tracking: projective data association and the 6x6 Gauss-Newton steps, all levels.
     pub track_ms: f64,
-    /// Fusion and removal of unstable surfels.
+    /// Fusion: association with the predicted index map, averaging, new surfels.
     pub fuse_ms: f64,
-    /// Predicted view for the next frame.
+    /// Clean-up: removal of unstable surfels, merging of duplicates.
+    pub cleanup_ms: f64,
+    /// Predicted view (surfel splatting and its pyramid) for the next frame.
     pub predict_ms: f64,
     /// Whole frame.
     pub total_ms: f64,
@@ -285,7 +291,9 @@ impl Fusion {
         }
         let (w, h) = (self.camera.width(), self.camera.height());
         self.filter.apply(&self.raw_m, w, h, &mut self.scratch, &mut self.filtered_m);
+        let filter_ms = ms(t0);
 
+        let t_reg = Instant::now();
         // Labels and colour onto the depth pixels.
         let has_color = input.rgb.is_some();
         match &mut self.registration {
@@ -315,7 +323,10 @@ impl Fusion {
             }
         }
 
+        let register_ms = ms(t_reg);
+
         // Live pyramid.
+        let t_pyr = Instant::now();
         // Normals from the filtered depth; positions from the raw depth, which the map is built from too
         // (a bilateral filter with σ_r = 30 mm bends depth steps of a few centimetres, which biases ICP
         // against a map of raw positions).
@@ -360,7 +371,7 @@ impl Fusion {
         } else {
             self.live.build(intensity != PredictedIntensity::None, false);
         }
-        let prepare_ms = ms(t0);
+        let pyramid_ms = ms(t_pyr);
 
         // Tracking.
         let t1 = Instant::now();
@@ -419,9 +430,11 @@ impl Fusion {
             &p,
             &mut self.status,
         );
+        let fuse_ms = ms(t2);
+        let t_clean = Instant::now();
         stats.removed =
             self.map.remove_unstable(self.frame, p.confidence_threshold, p.unstable_window_frames);
-        let fuse_ms = ms(t2);
+        let cleanup_ms = ms(t_clean);
 
         // Prediction for the next frame.
         let t3 = Instant::now();
@@ -443,7 +456,16 @@ impl Fusion {
             removed: stats.removed,
             surfels: self.map.len(),
             valid_pixels: valid,
-            times: StageTimes { prepare_ms, track_ms, fuse_ms, predict_ms, total_ms: ms(t0) },
+            times: StageTimes {
+                filter_ms,
+                register_ms,
+                pyramid_ms,
+                track_ms,
+                fuse_ms,
+                cleanup_ms,
+                predict_ms,
+                total_ms: ms(t0),
+            },
         })
     }
 }

@@ -22,6 +22,8 @@ pub struct ColorRegistration {
     t_color_depth: Rigid32,
     zbuf: Vec<AtomicU32>,
     target: Vec<u32>,
+    /// Depth of each mapped depth pixel in the colour camera, metres.
+    zc: Vec<f32>,
 }
 
 impl ColorRegistration {
@@ -38,6 +40,7 @@ impl ColorRegistration {
             t_color_depth: Rigid32::from_isometry(&t_depth_color.inverse()),
             zbuf: (0..n).map(|_| AtomicU32::new(u32::MAX)).collect(),
             target: vec![u32::MAX; depth_pixels],
+            zc: vec![0.0; depth_pixels],
         }
     }
 
@@ -52,41 +55,38 @@ impl ColorRegistration {
         self.zbuf.par_iter().for_each(|z| z.store(u32::MAX, Ordering::Relaxed));
         let (zbuf, cam, t) = (&self.zbuf, &self.color_camera, &self.t_color_depth);
         let w = depth_camera.width();
-        self.target.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
-            for (u, out) in row.iter_mut().enumerate() {
-                let i = v * w + u;
-                let z = depth_m[i];
-                *out = u32::MAX;
-                if z <= 0.0 {
-                    continue;
-                }
-                let r = depth_camera.ray(i);
-                let p = t.apply([r[0] * z, r[1] * z, z]);
-                let Some(px) = cam.project(p) else { continue };
-                let (cu, cv) = (px[0].round(), px[1].round());
-                if cu < 0.0 || cv < 0.0 || cu >= cw as f32 || cv >= ch as f32 {
-                    continue;
-                }
-                let j = cv as usize * cw + cu as usize;
-                // Positive f32 order as their bit patterns.
-                zbuf[j].fetch_min(p[2].to_bits(), Ordering::Relaxed);
-                *out = j as u32;
-            }
-        });
-        let zbuf = &self.zbuf;
-        self.target.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
-            for (u, out) in row.iter_mut().enumerate() {
-                if *out == u32::MAX {
-                    continue;
-                }
-                let i = v * w + u;
-                let z = depth_m[i];
-                let r = depth_camera.ray(i);
-                let zc = t.apply([r[0] * z, r[1] * z, z])[2];
-                let nearest = f32::from_bits(zbuf[*out as usize].load(Ordering::Relaxed));
-                if zc > nearest + VISIBILITY_SLACK_M {
+        self.target.par_chunks_mut(w).zip(self.zc.par_chunks_mut(w)).enumerate().for_each(
+            |(v, (row, zrow))| {
+                for (u, (out, zo)) in row.iter_mut().zip(zrow.iter_mut()).enumerate() {
+                    let i = v * w + u;
+                    let z = depth_m[i];
                     *out = u32::MAX;
+                    if z <= 0.0 {
+                        continue;
+                    }
+                    let r = depth_camera.ray(i);
+                    let p = t.apply([r[0] * z, r[1] * z, z]);
+                    let Some(px) = cam.project(p) else { continue };
+                    let Some(j) = crate::fusion::tracking::nearest_pixel(px, cw, ch) else { continue };
+                    // Positive f32 order as their bit patterns; a plain load first skips the locked update
+                    // when a nearer point is already there.
+                    let zb = p[2].to_bits();
+                    if zb < zbuf[j].load(Ordering::Relaxed) {
+                        zbuf[j].fetch_min(zb, Ordering::Relaxed);
+                    }
+                    *out = j as u32;
+                    *zo = p[2];
                 }
+            },
+        );
+        let zbuf = &self.zbuf;
+        self.target.par_iter_mut().zip(self.zc.par_iter()).with_min_len(4096).for_each(|(out, &zc)| {
+            if *out == u32::MAX {
+                return;
+            }
+            let nearest = f32::from_bits(zbuf[*out as usize].load(Ordering::Relaxed));
+            if zc > nearest + VISIBILITY_SLACK_M {
+                *out = u32::MAX;
             }
         });
     }

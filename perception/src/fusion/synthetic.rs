@@ -35,12 +35,20 @@ pub struct Primitive {
 }
 
 impl Primitive {
-    /// Ray parameter of the nearest hit (world ray `o + s·d`, `d` unit), if any.
-    fn intersect(&self, inv: &Isometry3<f64>, o: &Point3<f64>, d: &Vector3<f64>) -> Option<f64> {
-        let (ol, dl) = (inv * o, inv * d);
+    /// Radius of a sphere about the primitive's origin that holds it, metres.
+    fn bounding_radius(&self) -> f64 {
+        match self.shape {
+            Shape::Sphere(r) => r,
+            Shape::Cuboid(h) => (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt(),
+        }
+    }
+
+    /// Ray parameter of the nearest hit of the ray `ol + s·dl` in the primitive's own frame (`dl` unit), if
+    /// any.
+    fn intersect_local(&self, ol: &Point3<f64>, dl: &Vector3<f64>) -> Option<f64> {
         match self.shape {
             Shape::Sphere(r) => {
-                let b = ol.coords.dot(&dl);
+                let b = ol.coords.dot(dl);
                 let c = ol.coords.norm_squared() - r * r;
                 let disc = b * b - c;
                 if disc < 0.0 {
@@ -93,6 +101,15 @@ impl Primitive {
             self.color.map(|x| x / 2)
         }
     }
+}
+
+/// A primitive prepared for rays from one origin.
+#[derive(Clone, Copy, Debug)]
+struct PreparedPrimitive {
+    rot: nalgebra::Matrix3<f64>,
+    origin: Point3<f64>,
+    centre: Vector3<f64>,
+    radius: f64,
 }
 
 /// A scene of analytic primitives.
@@ -214,14 +231,44 @@ impl SyntheticScene {
 
     /// The nearest hit of a world ray: (distance along the unit direction, primitive index).
     pub fn cast(&self, o: &Point3<f64>, d: &Vector3<f64>) -> Option<(f64, usize)> {
-        let inv: Vec<Isometry3<f64>> = self.primitives.iter().map(|p| p.pose.inverse()).collect();
-        self.cast_with(&inv, o, d)
+        self.cast_with(&self.prepare(o), o, d)
     }
 
-    fn cast_with(&self, inv: &[Isometry3<f64>], o: &Point3<f64>, d: &Vector3<f64>) -> Option<(f64, usize)> {
+    /// Per-primitive data for rays from `o`: the world-to-primitive rotation, `o` in the primitive's frame
+    /// and a bounding sphere.
+    fn prepare(&self, o: &Point3<f64>) -> Vec<PreparedPrimitive> {
+        self.primitives
+            .iter()
+            .map(|p| {
+                let inv = p.pose.inverse();
+                PreparedPrimitive {
+                    rot: *inv.rotation.to_rotation_matrix().matrix(),
+                    origin: inv * o,
+                    centre: p.pose.translation.vector,
+                    radius: p.bounding_radius(),
+                }
+            })
+            .collect()
+    }
+
+    fn cast_with(
+        &self,
+        prep: &[PreparedPrimitive],
+        o: &Point3<f64>,
+        d: &Vector3<f64>,
+    ) -> Option<(f64, usize)> {
         let mut best: Option<(f64, usize)> = None;
-        for (i, p) in self.primitives.iter().enumerate() {
-            if let Some(s) = p.intersect(&inv[i], o, d) {
+        for (i, (p, pp)) in self.primitives.iter().zip(prep).enumerate() {
+            // Bounding-sphere rejection: the ray misses the sphere, or the sphere lies behind the best hit.
+            let oc = pp.centre - o.coords;
+            let tca = oc.dot(d);
+            if tca + pp.radius < 0.0 || oc.norm_squared() - tca * tca > pp.radius * pp.radius {
+                continue;
+            }
+            if best.is_some_and(|(b, _)| b < tca - pp.radius) {
+                continue;
+            }
+            if let Some(s) = p.intersect_local(&pp.origin, &(pp.rot * d)) {
                 if best.is_none_or(|(b, _)| s < b) {
                     best = Some((s, i));
                 }
@@ -252,7 +299,7 @@ impl SyntheticScene {
         use rayon::prelude::*;
         let (w, h) = (fc.width(), fc.height());
         let o = Point3::from(t_world_camera.translation.vector);
-        let inv: Vec<Isometry3<f64>> = self.primitives.iter().map(|p| p.pose.inverse()).collect();
+        let prep = self.prepare(&o);
         let rows: Vec<(Vec<f32>, Vec<u8>, Vec<u8>)> = (0..h)
             .into_par_iter()
             .map(|v| {
@@ -263,7 +310,7 @@ impl SyntheticScene {
                     let dir_c = Vector3::new(r[0] as f64, r[1] as f64, 1.0);
                     let len = dir_c.norm();
                     let dir = t_world_camera.rotation * (dir_c / len);
-                    match self.cast_with(&inv, &o, &dir) {
+                    match self.cast_with(&prep, &o, &dir) {
                         Some((s, i)) => {
                             d.push((s / len) as f32);
                             l.push(self.primitives[i].label);

@@ -31,11 +31,25 @@ struct Normal {
     n: usize,
 }
 
-impl Normal {
-    #[inline]
+/// [`Normal`] in f32 for one image row (at most a few hundred terms of order one: f32 keeps ~6 digits, far
+/// below the noise), widened to f64 when rows are summed.
+#[derive(Clone, Copy, Debug)]
+struct RowNormal {
+    a: [f32; 21],
+    b: [f32; 6],
+    sse: f32,
+    n: u32,
+}
+
+impl Default for RowNormal {
+    fn default() -> Self {
+        Self { a: [0.0; 21], b: [0.0; 6], sse: 0.0, n: 0 }
+    }
+}
+
+impl RowNormal {
+    #[inline(always)]
     fn add(&mut self, j: [f32; 6], r: f32, w: f32) {
-        let j: [f64; 6] = j.map(|x| x as f64);
-        let (r, w) = (r as f64, w as f64);
         let mut k = 0;
         for a in 0..6 {
             let wa = w * j[a];
@@ -48,16 +62,18 @@ impl Normal {
         self.sse += w * r * r;
         self.n += 1;
     }
+}
 
-    fn merge(mut self, o: Normal) -> Normal {
+impl Normal {
+    fn merge_row(mut self, o: &RowNormal) -> Normal {
         for k in 0..21 {
-            self.a[k] += o.a[k];
+            self.a[k] += o.a[k] as f64;
         }
         for k in 0..6 {
-            self.b[k] += o.b[k];
+            self.b[k] += o.b[k] as f64;
         }
-        self.sse += o.sse;
-        self.n += o.n;
+        self.sse += o.sse as f64;
+        self.n += o.n as usize;
         self
     }
 
@@ -73,6 +89,17 @@ impl Normal {
         }
         (m, Vector6::from_column_slice(&self.b))
     }
+}
+
+/// Nearest integer pixel of a level coordinate, or `None` outside `0..w` x `0..h` (a cast instead of
+/// `f32::round`, which is a libm call on the baseline x86-64 target).
+#[inline(always)]
+pub(crate) fn nearest_pixel(px: [f32; 2], w: usize, h: usize) -> Option<usize> {
+    if !(px[0] >= -0.5 && px[1] >= -0.5) {
+        return None;
+    }
+    let (u, v) = ((px[0] + 0.5) as usize, (px[1] + 0.5) as usize);
+    (u < w && v < h).then_some(v * w + u)
 }
 
 /// What tracking found for one frame.
@@ -127,7 +154,7 @@ fn accumulate(
     t: &Rigid32,
     params: &FusionParams,
     use_image: bool,
-    rows: &mut Vec<(Normal, Normal)>,
+    rows: &mut Vec<(RowNormal, RowNormal)>,
 ) -> (Normal, Normal) {
     let w = live.width;
     let max_d2 = params.icp_max_distance_m * params.icp_max_distance_m;
@@ -137,13 +164,19 @@ fn accumulate(
     // Robust weights only at full resolution: at the coarse levels the misalignment itself is larger than
     // the threshold and Huber weights would slow convergence down.
     let icp_huber = if level == 0 { params.icp_huber_m } else { f32::INFINITY };
+    // The finest level may take every `stride`-th pixel of every `stride`-th row (against the full-resolution
+    // model): the coarse levels have done the large motion, and a quarter of 640x480 still gives ~10^5
+    // correspondences, while a full level 0 would cost more than the whole frame budget on two cores.
+    let stride = if level == 0 { params.level0_stride.max(1) } else { 1 };
     live.vertex
         .par_chunks(w)
         .zip(live.normal.par_chunks(w))
         .enumerate()
+        .step_by(stride)
         .map(|(v, (vrow, nrow))| {
-            let (mut icp, mut img) = (Normal::default(), Normal::default());
-            for u in 0..w {
+            let (mut icp, mut img) = (RowNormal::default(), RowNormal::default());
+            // Staggered columns from row to row so the sample is not a fixed sub-grid.
+            for u in ((v / stride) % stride..w).step_by(stride) {
                 let vl = vrow[u];
                 let nl = nrow[u];
                 if vl[2] <= 0.0 || !is_valid_normal(nl) {
@@ -152,11 +185,7 @@ fn accumulate(
                 let p = t.apply(vl);
                 let Some(px0) = camera.project(p) else { continue };
                 let px = FusionCamera::to_level(px0, level);
-                let (mu, mv) = (px[0].round(), px[1].round());
-                if mu < 0.0 || mv < 0.0 || mu >= model.width as f32 || mv >= model.height as f32 {
-                    continue;
-                }
-                let j = mv as usize * model.width + mu as usize;
+                let Some(j) = nearest_pixel(px, model.width, model.height) else { continue };
                 let q = model.vertex[j];
                 let nq = model.normal[j];
                 if q[2] <= 0.0 || !is_valid_normal(nq) {
@@ -194,7 +223,8 @@ fn accumulate(
         })
         .collect_into_vec(rows);
     // Summed in row order, so the result does not depend on how rayon split the work.
-    rows.iter().fold((Normal::default(), Normal::default()), |a, b| (a.0.merge(b.0), a.1.merge(b.1)))
+    rows.iter()
+        .fold((Normal::default(), Normal::default()), |a, b| (a.0.merge_row(&b.0), a.1.merge_row(&b.1)))
 }
 
 /// Tracks the live pyramid against the model's predicted view, from `init` (`T_pred_cur`).

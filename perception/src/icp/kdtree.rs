@@ -160,7 +160,8 @@ mod tests {
         // A noisy sphere shell, a plane (one axis constant) and exact duplicates.
         let mut pts: Vec<[f64; 3]> = (0..3000)
             .map(|_| {
-                let (u, v): (f64, f64) = (rng.random::<f64>() * 6.283, rng.random::<f64>() * 3.1416);
+                let (u, v): (f64, f64) =
+                    (rng.random::<f64>() * std::f64::consts::TAU, rng.random::<f64>() * std::f64::consts::PI);
                 let r = 0.1 + 0.001 * rng.random::<f64>();
                 [r * v.sin() * u.cos(), r * v.sin() * u.sin(), r * v.cos()]
             })
@@ -169,7 +170,11 @@ mod tests {
         pts.extend_from_within(0..500);
         let tree = KdTree3::new(&pts);
         for _ in 0..3000 {
-            let q = [rng.random::<f64>() * 0.5 - 0.15, rng.random::<f64>() * 0.3 - 0.15, rng.random::<f64>() * 0.3 - 0.15];
+            let q = [
+                rng.random::<f64>() * 0.5 - 0.15,
+                rng.random::<f64>() * 0.3 - 0.15,
+                rng.random::<f64>() * 0.3 - 0.15,
+            ];
             for max_d2 in [1e-4, 4e-4, f64::INFINITY] {
                 let got = tree.nearest_within(&q, max_d2);
                 let want = brute(&pts, &q, max_d2);

@@ -34,8 +34,11 @@ fn correspond(
 ) -> Vec<Option<(u32, f64)>> {
     let one = |s: &Point3<f64>| {
         let p = t_target_source * s;
-        let hit =
-            if approximate { target.nearest_approx_within(&p, max_d2) } else { target.nearest_within(&p, max_d2) };
+        let hit = if approximate {
+            target.nearest_approx_within(&p, max_d2)
+        } else {
+            target.nearest_within(&p, max_d2)
+        };
         hit.map(|(j, d2)| (j as u32, d2))
     };
     if source.len() >= PAR_MIN {
@@ -299,6 +302,17 @@ fn trimmed_pass(
 
 /// Runs ICP from `init_t_target_source`, moving `source` onto `target`.
 pub fn icp(
+    source: &[Point3<f64>],
+    target: &IcpTarget,
+    init_t_target_source: &Isometry3<f64>,
+    params: &IcpParams,
+) -> Result<IcpResult, IcpError> {
+    // On a pool thread (see `SegIcp::estimate`): the sequential step between passes then does not compete with
+    // workers spinning for the next pass.
+    rayon::scope(|_| icp_in_pool(source, target, init_t_target_source, params))
+}
+
+fn icp_in_pool(
     source: &[Point3<f64>],
     target: &IcpTarget,
     init_t_target_source: &Isometry3<f64>,

@@ -393,7 +393,8 @@ fn run_icp_case(
         let (mut ms, mut it, mut re, mut te) = (vec![], vec![], vec![], vec![]);
         for (k, t) in trials.iter().enumerate() {
             let run = || {
-                register_case(t, method).map_err(|source| RegistrationError::Icp { object: case.into(), source })
+                register_case(t, method)
+                    .map_err(|source| RegistrationError::Icp { object: case.into(), source })
             };
             if k == 0 {
                 run()?; // warm-up (page faults, thread pool)
@@ -482,17 +483,26 @@ pub struct IcpBenchCases {
     pub frames: Vec<(PointCloud, Isometry3<f64>)>,
 }
 
+/// An ICP method timed on a case, with Open3D's RESULTS.md figure for it (ms) when the peers have one.
+pub type IcpVariant = (IcpMethod, Option<f64>);
+
 /// Case names with the ICP variants timed on them and Open3D's RESULTS.md figure for each (when the peers have
 /// the same protocol and sizes).
-pub const ICP_CASES: [(&str, [(IcpMethod, Option<f64>); 2]); 3] = [
+pub const ICP_CASES: [(&str, [IcpVariant; 2]); 3] = [
     (
         "20k resampled",
-        [(IcpMethod::PointToPlane, Some(O3D_20K_P2PLANE_MS)), (IcpMethod::PointToPoint, Some(O3D_20K_P2P_MS))],
+        [
+            (IcpMethod::PointToPlane, Some(O3D_20K_P2PLANE_MS)),
+            (IcpMethod::PointToPoint, Some(O3D_20K_P2P_MS)),
+        ],
     ),
     ("20k crop vs candidate", [(IcpMethod::PointToPlane, None), (IcpMethod::PointToPoint, None)]),
     (
         "150k scene -> 5k model",
-        [(IcpMethod::PointToPlane, Some(O3D_150K_P2PLANE_MS)), (IcpMethod::PointToPoint, Some(O3D_150K_P2P_MS))],
+        [
+            (IcpMethod::PointToPlane, Some(O3D_150K_P2PLANE_MS)),
+            (IcpMethod::PointToPoint, Some(O3D_150K_P2P_MS)),
+        ],
     ),
 ];
 
@@ -519,7 +529,8 @@ impl IcpBenchCases {
             &CandidateParams::default(),
         )?;
         let engine_build_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let crop_vs_candidate = (0..trials).map(|_| case_crop_vs_candidate(&engine, &mesh, &mut rng)).collect();
+        let crop_vs_candidate =
+            (0..trials).map(|_| case_crop_vs_candidate(&engine, &mesh, &mut rng)).collect();
         let m5 = sample_surface(&part, 5_000, seed ^ 2);
         let scene_150k = (0..trials).map(|i| case_150k_scene(&part, &m5, &mut rng, seed, i)).collect();
         let frames = (0..frames.max(1)).map(|_| synthetic_engine_crop(&mut rng, &mesh)).collect();
@@ -569,10 +580,14 @@ pub fn run_icp_bench(params: &IcpBenchParams) -> Result<IcpBenchTable, Registrat
     let est = SegIcp::default();
     let model = &cases.engine;
     let n = cases.frames.len();
-    let (mut ms, mut re, mut te, mut st) = ([vec![], vec![]], [vec![], vec![]], [vec![], vec![]], [vec![], vec![]]);
+    let (mut ms, mut re, mut te, mut st) =
+        ([vec![], vec![]], [vec![], vec![]], [vec![], vec![]], [vec![], vec![]]);
     for (k, (crop, truth)) in cases.frames.iter().enumerate() {
-        let prev =
-            PoseEstimate::oracle("engine", ObjectKind::Engine.class(), random_pose(&mut rng, 0.5, 0.001) * truth);
+        let prev = PoseEstimate::oracle(
+            "engine",
+            ObjectKind::Engine.class(),
+            random_pose(&mut rng, 0.5, 0.001) * truth,
+        );
         for (slot, previous) in [None, Some(&prev)].into_iter().enumerate() {
             if k == 0 {
                 est.estimate(crop, model, previous)?; // warm-up

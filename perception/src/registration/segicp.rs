@@ -221,6 +221,19 @@ impl SegIcp {
         object: &ObjectModel,
         previous: Option<&PoseEstimate>,
     ) -> Result<PoseEstimate, RegistrationError> {
+        // Run the whole estimate on a pool thread (`rayon::scope` from outside the pool hands its closure to a
+        // worker and parks the caller). Run on the caller, its sequential parts competed with the pool's
+        // workers spinning for work after each parallel stage: on a loaded 2-core machine that made the warm
+        // start's single refinement 3-5x slower than the same work inside the pool.
+        rayon::scope(|_| self.estimate_in_pool(crop, object, previous))
+    }
+
+    fn estimate_in_pool(
+        &self,
+        crop: &PointCloud,
+        object: &ObjectModel,
+        previous: Option<&PoseEstimate>,
+    ) -> Result<PoseEstimate, RegistrationError> {
         let t_all = Instant::now();
         let p = &self.params;
         let name = || object.name.clone();
@@ -265,8 +278,12 @@ impl SegIcp {
         let mut warm_ms = 0.0;
         if let Some(prev) = prune {
             let t0 = Instant::now();
-            let h =
-                Hypothesis { candidate: None, t_cloud_object: prev.t_cloud_object, score: 0.0, iterations: 0 };
+            let h = Hypothesis {
+                candidate: None,
+                t_cloud_object: prev.t_cloud_object,
+                score: 0.0,
+                iterations: 0,
+            };
             let (r, t) = self.refine(&h, object, &fine_src, &fine_scene, &viewpoint).map_err(icp_err)?;
             times.add(&t);
             warm_ms = ms(t0);

@@ -1,7 +1,10 @@
 //! `dsr bench ...`: benchmarks, one module per subject.
 
+pub mod fusion;
+pub mod icp;
 pub mod ik;
 pub mod physics;
+pub mod pipeline;
 pub mod render;
 
 use clap::{Args, Subcommand};
@@ -21,6 +24,12 @@ enum BenchWhat {
     Physics(physics::PhysicsBenchArgs),
     /// Differential IK step and full pose IK (comparable with Drake's DoDifferentialInverseKinematics).
     Ik(ik::IkBenchArgs),
+    /// Dense semantic fusion per stage and frames/s at 640x480 on a rendered head sweep (30 Hz bar).
+    Fusion(fusion::FusionBenchArgs),
+    /// ICP and SegICP per-stage timings, pruned vs unpruned, Open3D side by side (`--open3d`).
+    Icp(icp::IcpBenchArgs),
+    /// Per-stage timings of the whole loop and the SegICP-DSR perception loop's frame rate (10 Hz bar).
+    Pipeline(pipeline::PipelineBenchArgs),
 }
 
 /// Runs `dsr bench`.
@@ -28,6 +37,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     match &args.what {
         BenchWhat::Render(a) => render::run(a),
         BenchWhat::Ik(a) => ik::run(a),
+        BenchWhat::Fusion(a) => fusion::run(a),
+        BenchWhat::Icp(a) => icp::run(a),
+        BenchWhat::Pipeline(a) => pipeline::run(a),
         BenchWhat::Physics(a) => physics::run(a),
     }
 }

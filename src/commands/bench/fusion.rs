@@ -1,0 +1,146 @@
+//! `dsr bench fusion`: per-stage timing and frame rate of dense semantic fusion (tracking + fusion at
+//! 640x480) on a rendered head sweep of the default scene, with map size, ATE and surface error beside them.
+//! The measuring is `perception::fusion::bench`; this command only renders the sequence.
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use perception::fusion::bench::{rows, run_bench, BenchFrame, BenchOptions, BenchSequence};
+use perception::fusion::eval::MeshTruth;
+use perception::fusion::{FusionParams, InitMode, SensorSetup, TrackingMode};
+use scenes::Scene;
+use serde::Serialize;
+
+use crate::commands::render::FRAME_PERIOD_S;
+use crate::pipeline::capture::SimSession;
+
+/// Tracking terms to time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BenchMode {
+    /// Point-to-plane ICP only.
+    Icp,
+    /// ICP + label term (SegICP-DSR).
+    Label,
+    /// ICP + photometric (grey) term.
+    Rgb,
+}
+
+/// Arguments of `dsr bench fusion`.
+#[derive(Debug, Args)]
+pub struct FusionBenchArgs {
+    /// Scene name or file.
+    #[arg(long, default_value = "oil_change")]
+    pub scene: String,
+    /// Scene and noise seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Frames of the head sweep (they cover the scene's head trajectory once).
+    #[arg(long, default_value_t = 90)]
+    pub frames: usize,
+    /// Tracking modes to time (comma separated).
+    #[arg(long, value_enum, value_delimiter = ',', default_values = ["icp", "label", "rgb"])]
+    pub modes: Vec<BenchMode>,
+    /// Initial guess from the previous pose only (no head kinematics).
+    #[arg(long)]
+    pub no_kinematics: bool,
+    /// Also time the exact 2-D 13x13 bilateral filter and full-resolution level-0 tracking.
+    #[arg(long)]
+    pub variants: bool,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Report<'a> {
+    sequence: &'a str,
+    labels: &'static str,
+    calibration: &'static str,
+    rayon_threads: usize,
+    runs: &'a [perception::fusion::bench::BenchRun],
+}
+
+/// Renders the sequence: the true Kinect1 of the scene's session, oracle labels, the true head poses as
+/// truth and as the kinematic prior.
+fn render_sequence(args: &FusionBenchArgs) -> anyhow::Result<(BenchSequence, MeshTruth)> {
+    let scene = Scene::resolve(&args.scene).with_context(|| format!("scene '{}'", args.scene))?;
+    let mut session = SimSession::new(&scene, args.seed, true)?;
+    let head = session.head_poses();
+    let n = args.frames.max(2);
+    let mut frames = Vec::with_capacity(n);
+    for i in 0..n {
+        let (pan, tilt) = head[(i * head.len()) / n];
+        let (frame, truth) = session.capture(i as u64, pan, tilt);
+        frames.push(BenchFrame {
+            depth: frame.depth_mm,
+            rgb: Some(frame.rgb),
+            labels: Some(truth.labels_rgb),
+            truth: Some(truth.t_world_ir),
+            prior: (!args.no_kinematics).then_some(truth.t_world_ir),
+        });
+    }
+    // True surfaces of what is on and around the table, for the surface error.
+    let meshes: Vec<(scenes::TriMesh, u8)> = session
+        .render
+        .items
+        .iter()
+        .filter(|it| {
+            let Some(b) = it.mesh.transformed(&it.t_world_item).aabb() else { return false };
+            b.0.x < 1.2 && b.1.x > 0.3 && b.0.y < 0.7 && b.1.y > -0.7 && b.1.z > 0.6 && b.0.z < 1.4
+        })
+        .map(|it| (it.mesh.transformed(&it.t_world_item), it.class_id))
+        .collect();
+    let truth = MeshTruth::new(&meshes, 0.002, 1);
+    let w = session.device.rig.ir.intrinsics.width;
+    let h = session.device.rig.ir.intrinsics.height;
+    let seq = BenchSequence {
+        name: format!("{} seed {}, {n} frames {w}x{h} (head sweep)", scene.name, args.seed),
+        setup: SensorSetup::kinect(&session.device.rig),
+        depth_scale_m: 0.001,
+        period_s: FRAME_PERIOD_S,
+        frames,
+    };
+    Ok((seq, truth))
+}
+
+/// Runs the benchmark.
+pub fn run(args: &FusionBenchArgs) -> anyhow::Result<()> {
+    let (seq, truth) = render_sequence(args)?;
+    let init = if args.no_kinematics { InitMode::Previous } else { InitMode::PriorMotion };
+    let modes = args
+        .modes
+        .iter()
+        .map(|m| match m {
+            BenchMode::Icp => TrackingMode::Icp,
+            BenchMode::Label => TrackingMode::IcpLabel,
+            BenchMode::Rgb => TrackingMode::IcpRgb,
+        })
+        .collect();
+    let opts = BenchOptions {
+        modes,
+        exact_filter: args.variants,
+        full_level0: args.variants,
+        base: FusionParams { init, ..FusionParams::default() },
+    };
+    let nearest = |p: &nalgebra::Point3<f64>| truth.nearest(p);
+    let runs = run_bench(&seq, &opts, Some(&nearest))?;
+    let report = Report {
+        sequence: &seq.name,
+        labels: "truth (oracle)",
+        calibration: "true rig (oracle)",
+        rayon_threads: rayon::current_num_threads(),
+        runs: &runs,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+        return Ok(());
+    }
+    println!("{}; labels {}, calibration {}", report.sequence, report.labels, report.calibration);
+    println!(
+        "initial guess: {}",
+        if args.no_kinematics { "previous pose" } else { "previous pose moved by the head kinematics" }
+    );
+    for r in rows(&runs) {
+        println!("{:<72} {:>10.2} {}", r.name, r.value, r.unit);
+    }
+    Ok(())
+}

@@ -1,0 +1,294 @@
+//! `dsr bench pipeline`: per-stage timings of the whole loop in one run, on the default scene's head sweep:
+//! render (noisy Kinect1 capture), segment (the CNN, pure-Rust interpreter), fuse (surfel fusion of the frame),
+//! map extraction, crop, candidates (built once, then cached), ICP (SegICP on one frame and on the fused map),
+//! an IK step (differential IK QP) and a physics step (rapier, 1 kHz); then the frame rate of the SegICP-DSR
+//! perception loop (segment + fuse + crop + register on the map) and of the single-frame SegICP loop
+//! (crop + register), against the paper's 10 Hz bar.
+//!
+//! Calibration is the true device (ORACLE, reported as such): the bench times stages, not calibration quality.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use nalgebra::Isometry3;
+use perception::fusion::io::map_to_cloud;
+use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
+use perception::segmentation::CnnSegmenter;
+use scenes::Scene;
+use serde::Serialize;
+use sim::physics::setup::world_from_scene;
+use sim::physics::{PhysicsParams, PhysicsWorld};
+
+use crate::pipeline::capture::SimSession;
+use crate::pipeline::estimate::{CameraBelief, LabelSource, ObjectEstimate, Perceiver};
+
+/// Arguments of `dsr bench pipeline`.
+#[derive(Debug, Args)]
+pub struct PipelineBenchArgs {
+    /// Frames of the head sweep (the first is a warm-up and not counted).
+    #[arg(long, default_value_t = 12)]
+    pub frames: usize,
+    /// Scene seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The segmentation model.
+    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/models/segnet.onnx"))]
+    pub model: PathBuf,
+    /// Diff-IK steps timed.
+    #[arg(long, default_value_t = 300)]
+    pub ik_calls: usize,
+    /// Physics steps timed (per run; 3 runs, the median is reported).
+    #[arg(long, default_value_t = 500)]
+    pub physics_steps: u64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One stage's timing.
+#[derive(Debug, Serialize)]
+pub struct Stage {
+    /// Stage name.
+    pub name: String,
+    /// Median per frame (or per call / step, see `unit`), ms.
+    pub median_ms: f64,
+    /// What one unit is.
+    pub unit: String,
+    /// Whether it is part of the SegICP-DSR perception loop.
+    pub in_dsr_loop: bool,
+}
+
+/// The report.
+#[derive(Debug, Serialize)]
+pub struct PipelineBench {
+    /// Scene, frames, what is oracle.
+    pub setup: String,
+    /// Rayon threads.
+    pub threads: usize,
+    /// Stages.
+    pub stages: Vec<Stage>,
+    /// Median wall time of one SegICP-DSR perception loop iteration (segment + fuse + map extraction + crop +
+    /// register on the map, all tracked objects), ms.
+    pub dsr_loop_ms: f64,
+    /// 1000 / `dsr_loop_ms`.
+    pub dsr_loop_hz: f64,
+    /// The same loop without segmentation (labels given), Hz: what the rest of the loop allows.
+    pub dsr_loop_without_segmentation_hz: f64,
+    /// Median wall time of single-frame SegICP per frame (crop + register, all tracked objects, warm-started
+    /// from the previous frame), ms.
+    pub segicp_loop_ms: f64,
+    /// The stage that takes the largest share of the SegICP-DSR loop.
+    pub dominant_stage: String,
+    /// Its share of the loop (0..1).
+    pub dominant_share: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn ms_since(t0: Instant) -> f64 {
+    t0.elapsed().as_secs_f64() * 1e3
+}
+
+/// Crop and ICP (SegICP total) ms summed over the objects of one registration pass.
+fn split(estimates: &[ObjectEstimate]) -> (f64, f64) {
+    let mut crop = 0.0;
+    let mut icp = 0.0;
+    for e in estimates {
+        let seg = e.estimate.as_ref().map_or(0.0, |x| x.diagnostics.timings.total_ms);
+        icp += seg;
+        crop += (e.ms - seg).max(0.0);
+    }
+    (crop, icp)
+}
+
+/// Runs the benchmark.
+pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
+    anyhow::ensure!(args.frames >= 2, "--frames must be at least 2 (the first is a warm-up)");
+    let scene = Scene::resolve("oil_change").context("the default scene")?;
+    let mut session = SimSession::new(&scene, args.seed, true)?;
+    let mut cnn = CnnSegmenter::load(&args.model)
+        .with_context(|| format!("loading the segmentation model {}", args.model.display()))?;
+    let camera = CameraBelief::oracle(&session.device);
+    let t0 = Instant::now();
+    let perceiver = Perceiver::with_camera(&camera, LabelSource::Cnn, session.inst.robot.t_world_base)?;
+    let candidates_ms = ms_since(t0);
+    let fusion_params =
+        FusionParams { init: InitMode::PriorMotion, confidence_threshold: 4.0, ..FusionParams::default() };
+    let mut fusion = Fusion::new(&SensorSetup::kinect(&perceiver.rig), fusion_params.clone())?;
+    let head = session.head_poses();
+    let n_obj = perceiver.models.len();
+    let mut previous: Vec<Option<Isometry3<f64>>> = vec![None; n_obj];
+    let mut previous_dsr: Vec<Option<Isometry3<f64>>> = vec![None; n_obj];
+    let names = [
+        "render",
+        "segment",
+        "fuse",
+        "map extract",
+        "crop (frame)",
+        "ICP (frame)",
+        "crop (map)",
+        "ICP (map)",
+    ];
+    let mut t: Vec<Vec<f64>> = vec![vec![]; names.len()];
+    let (mut dsr_loop, mut dsr_no_seg, mut segicp_loop) = (vec![], vec![], vec![]);
+    for i in 0..args.frames {
+        let (pan, tilt) = head[i % head.len()];
+        let t0 = Instant::now();
+        let (frame, _truth) = session.capture(i as u64, pan, tilt);
+        let render = ms_since(t0);
+        let t0 = Instant::now();
+        let labels = cnn.segment_rgb(&frame.rgb).with_context(|| format!("segmenting frame {i}"))?;
+        let segment = ms_since(t0);
+        let t0 = Instant::now();
+        let single = perceiver.single_frame(&frame, &labels, &previous)?;
+        let segicp = ms_since(t0);
+        for (k, e) in single.iter().enumerate() {
+            previous[k] = e.t_world_object.as_ref().ok().copied();
+        }
+        let (crop_f, icp_f) = split(&single);
+        // The depth-to-points pass is part of the frame's crop.
+        let crop_f = crop_f + (segicp - single.iter().map(|e| e.ms).sum::<f64>()).max(0.0);
+        let t0 = Instant::now();
+        let t_world_ir_prior = perceiver.t_world_ir(&frame.joints)?;
+        if i == 0 {
+            fusion.set_initial_pose(t_world_ir_prior);
+        }
+        let report = fusion.process(&FrameInput {
+            index: frame.index,
+            time_s: frame.time_s,
+            depth: &frame.depth_mm,
+            depth_scale_m: 0.001,
+            rgb: Some(&frame.rgb),
+            labels: Some(&labels),
+            t_world_prior: Some(t_world_ir_prior),
+        })?;
+        let fuse = ms_since(t0);
+        let t0 = Instant::now();
+        let min_conf = (fusion.frames() as f32 * 0.5).clamp(1.0, fusion_params.confidence_threshold);
+        let origin = report.t_world_camera * nalgebra::Point3::origin();
+        let map_cloud = map_to_cloud(fusion.map(), min_conf, None, origin);
+        let extract = ms_since(t0);
+        let t0 = Instant::now();
+        let fused = perceiver.fused(&map_cloud, &previous_dsr);
+        let register_map = ms_since(t0);
+        for (k, e) in fused.iter().enumerate() {
+            previous_dsr[k] = e.t_world_object.as_ref().ok().copied();
+        }
+        let (crop_m, icp_m) = split(&fused);
+        if i == 0 {
+            continue; // warm-up: page faults, thread pool, an empty map
+        }
+        for (k, v) in [render, segment, fuse, extract, crop_f, icp_f, crop_m, icp_m].into_iter().enumerate() {
+            t[k].push(v);
+        }
+        dsr_loop.push(segment + fuse + extract + register_map);
+        dsr_no_seg.push(fuse + extract + register_map);
+        segicp_loop.push(segicp);
+    }
+    let mut stages: Vec<Stage> = names
+        .iter()
+        .zip(&t)
+        .map(|(name, v)| Stage {
+            name: name.to_string(),
+            median_ms: median(v.clone()),
+            unit: "frame".into(),
+            in_dsr_loop: !matches!(*name, "render" | "crop (frame)" | "ICP (frame)"),
+        })
+        .collect();
+    stages.push(Stage {
+        name: "candidates (build, once)".into(),
+        median_ms: candidates_ms,
+        unit: format!("once for {n_obj} objects; cached afterwards (0 per frame)"),
+        in_dsr_loop: false,
+    });
+    let ik = planning::bench::bench_diffik_reference(args.ik_calls.max(1), 5)?;
+    stages.push(Stage {
+        name: "IK step (diff-IK QP)".into(),
+        median_ms: ik.median_us * 1e-3,
+        unit: "step".into(),
+        in_dsr_loop: false,
+    });
+    let spec = world_from_scene(&session.sys, &session.inst, &[0.0, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0])?;
+    let mut world = PhysicsWorld::new(&spec, PhysicsParams::default())?;
+    let phys = sim::physics::bench::measure(&mut world, args.physics_steps.max(1), 3)?;
+    stages.push(Stage {
+        name: "physics step (rapier, 1 kHz)".into(),
+        median_ms: phys.us_per_step * 1e-3,
+        unit: "step".into(),
+        in_dsr_loop: false,
+    });
+    let dsr_loop_ms = median(dsr_loop);
+    let (dominant, share) = stages
+        .iter()
+        .filter(|s| s.in_dsr_loop)
+        .map(|s| (s.name.clone(), s.median_ms / dsr_loop_ms.max(1e-9)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or_default();
+    Ok(PipelineBench {
+        setup: format!(
+            "oil_change seed {}, {} frames of the head sweep (first not counted), CNN labels (pure Rust), ORACLE \
+             calibration, {} tracked objects",
+            args.seed,
+            args.frames,
+            n_obj
+        ),
+        threads: rayon::current_num_threads(),
+        stages,
+        dsr_loop_ms,
+        dsr_loop_hz: 1e3 / dsr_loop_ms.max(1e-9),
+        dsr_loop_without_segmentation_hz: 1e3 / median(dsr_no_seg).max(1e-9),
+        segicp_loop_ms: median(segicp_loop),
+        dominant_stage: dominant,
+        dominant_share: share,
+    })
+}
+
+/// Runs `dsr bench pipeline`.
+pub fn run(args: &PipelineBenchArgs) -> anyhow::Result<()> {
+    let b = bench(args)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&b)?);
+        return Ok(());
+    }
+    println!("{}", b.setup);
+    println!("| stage | median ms | per | in SegICP-DSR loop |");
+    println!("| --- | --- | --- | --- |");
+    for s in &b.stages {
+        println!(
+            "| {} | {:.3} | {} | {} |",
+            s.name,
+            s.median_ms,
+            s.unit,
+            if s.in_dsr_loop { "yes" } else { "" }
+        );
+    }
+    println!(
+        "SegICP-DSR perception loop (segment + fuse + map extract + crop + register): {:.1} ms = {:.2} Hz \
+         (bar: 10 Hz) — {}; dominated by {} ({:.0} %); without segmentation {:.2} Hz",
+        b.dsr_loop_ms,
+        b.dsr_loop_hz,
+        if b.dsr_loop_hz >= 10.0 { "MET" } else { "NOT met" },
+        b.dominant_stage,
+        100.0 * b.dominant_share,
+        b.dsr_loop_without_segmentation_hz
+    );
+    println!(
+        "single-frame SegICP (depth to points + crop + register, all objects, warm-started): {:.1} ms/frame",
+        b.segicp_loop_ms
+    );
+    println!("({} threads)", b.threads);
+    Ok(())
+}
