@@ -214,3 +214,12 @@ fn dropped_object_settles_without_drift_in_mujoco() {
     assert!(drift < 1e-4, "drift {:.4} mm", drift * 1e3);
     assert!(turn < 1e-3);
 }
+
+#[test]
+fn bad_object_is_an_error_naming_it() {
+    let mut bad = object_of_kind("bad_box", &ObjectKind::Box { size: [0.05, 0.05, 0.05] }, t_world_table());
+    bad.mass_kg = -1.0;
+    let spec = task_spec(false, vec![bad], &Q_READY);
+    let err = MujocoWorld::new(&spec, PhysicsParams::default()).err().expect("negative mass accepted");
+    assert!(err.to_string().contains("bad_box"), "{err}");
+}

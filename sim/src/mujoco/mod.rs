@@ -13,6 +13,7 @@
 //! Build with `MUJOCO_DYNAMIC_LINK_DIR` pointing at the folder `tools/mujoco/install.sh` prints; run with it
 //! on `LD_LIBRARY_PATH`.
 
+pub mod bench;
 pub mod error;
 pub mod mjcf;
 pub mod world;
