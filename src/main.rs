@@ -40,8 +40,16 @@ enum Command {
     Fuse(commands::fuse::FuseArgs),
     /// Calibrate the Kinect's IR and RGB cameras (intrinsics, distortion, head mounting) from a target on the arm.
     Calibrate(commands::calibrate::CalibrateArgs),
+    /// Seeded physical cap-grasp / funnel-insertion trials in rapier from the true or an offset engine pose.
+    Trial(commands::trial::TrialArgs),
+    /// Experiment 1 (LabelFusion analog): SegICP vs SegICP-DSR per frame over seeded cluttered scene sweeps.
+    Exp1(commands::exp1::Exp1Args),
     /// Combine the shard directories of an experiment (`--shard I/N` runs) and rebuild its report.
     Merge(commands::merge::MergeArgs),
+    /// Experiment 2 (cap grasp): engine estimate histories at random placements, physical grasps from each.
+    Exp2(commands::exp2::Exp2Args),
+    /// Experiment 3 (funnel insertion): insertions from independent looks at random engine placements.
+    Exp3(commands::exp3::Exp3Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -61,6 +69,10 @@ fn main() -> std::process::ExitCode {
         Command::Fuse(args) => commands::fuse::run(&args),
         Command::Calibrate(args) => commands::calibrate::run(&args),
         Command::Merge(args) => commands::merge::run(&args),
+        Command::Exp1(args) => commands::exp1::run(&args),
+        Command::Exp2(args) => commands::exp2::run(&args),
+        Command::Exp3(args) => commands::exp3::run(&args),
+        Command::Trial(args) => commands::trial::run(&args),
     };
     // One line per error (the context chain joined by ": "), so a user sees what to fix without a backtrace.
     match result {

@@ -19,9 +19,17 @@
 //! `results.jsonl` + `manifest.json` (shard `0/1`, `merged_from`) and calls the builder registered under the
 //! manifest's experiment name.
 
+pub mod exp1;
+pub mod exp2;
+pub mod exp3;
+pub mod lines;
 pub mod manifest;
 pub mod merge;
 pub mod paper;
+pub mod placement;
+pub mod plots;
+pub mod pose_stats;
+pub mod setup;
 pub mod shard;
 
 use std::path::Path;
@@ -38,7 +46,11 @@ pub struct Experiment {
 }
 
 /// Every experiment `dsr merge` knows, by name.
-pub static EXPERIMENTS: &[Experiment] = &[];
+pub static EXPERIMENTS: &[Experiment] = &[
+    Experiment { name: exp1::EXPERIMENT, build_report: exp1::build_report },
+    Experiment { name: exp2::EXPERIMENT, build_report: exp2::build_report },
+    Experiment { name: exp3::EXPERIMENT, build_report: exp3::build_report },
+];
 
 /// The registered experiment called `name`.
 pub fn find(name: &str) -> Option<&'static Experiment> {

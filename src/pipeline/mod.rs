@@ -4,7 +4,9 @@
 //! Every stage that is not the real one says so: `LabelSource::Oracle` (true label images) and
 //! `CalibrationSource::Oracle` (the simulator's true device) are reported in every record they touch.
 
+pub mod calibration;
 pub mod capture;
 pub mod estimate;
 pub mod records;
+pub mod sweep;
 pub mod trial;

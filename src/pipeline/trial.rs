@@ -6,17 +6,23 @@
 use std::time::Instant;
 
 use anyhow::Context;
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use planning::arm::Arm;
 use planning::collision::{world_from_scene, ObstacleModel};
-use planning::tasks::{plan_cap_grasp, CapGraspParams, GripperCommand, PlannerSettings, TaskPlan};
-use robots::models::{system, GRIPPER_MAX_OPENING_M};
-use scenes::SceneInstance;
-use serde::Serialize;
+use planning::tasks::{
+    plan_cap_grasp, plan_funnel_insertion, CapGraspParams, GripperCommand, InsertionParams, PlannerSettings,
+    TaskPlan,
+};
+use rand::Rng;
+use robots::models::{names, system, GRIPPER_MAX_OPENING_M};
+use scenes::objects::{engine, funnel};
+use scenes::{ObjectClass, SceneInstance};
+use serde::{Deserialize, Serialize};
 use sim::physics::{
     ControlPlan, GripperAction, GripperEvent, JointKnot, JointPath, PhysicsParams, PhysicsWorld,
 };
-use sim::scoring::{score_cap_grasp, TrialMonitor};
+use sim::scoring::funnel_insertion::INSERTION_TRAVEL_M;
+use sim::scoring::{score_cap_grasp, score_funnel_insertion, TrialMonitor};
 
 use super::capture::ARM_Q_PARKED;
 
@@ -71,6 +77,30 @@ pub fn cap_grasp_trial(
     t_world_engine_estimate: &Isometry3<f64>,
     pose_source: &str,
 ) -> anyhow::Result<CapGraspTrial> {
+    Ok(cap_grasp_trial_detailed(inst, t_world_engine_estimate, pose_source)?.trial)
+}
+
+/// A cap-grasp trial with the contact and engine numbers of the physics run.
+#[derive(Clone, Debug, Serialize)]
+pub struct CapGraspDetail {
+    /// The trial's outcome.
+    pub trial: CapGraspTrial,
+    /// Largest contact force on the robot or the cap, grip contacts excluded (N).
+    pub peak_contact_force_n: f64,
+    /// Largest finger–engine contact force (N): the gripper on the port assembly.
+    pub peak_finger_engine_force_n: f64,
+    /// Engine translation over the trial (mm).
+    pub engine_shift_mm: f64,
+    /// Engine rotation over the trial (deg).
+    pub engine_rotation_deg: f64,
+}
+
+/// [`cap_grasp_trial`] with the contact forces and the engine's motion.
+pub fn cap_grasp_trial_detailed(
+    inst: &SceneInstance,
+    t_world_engine_estimate: &Isometry3<f64>,
+    pose_source: &str,
+) -> anyhow::Result<CapGraspDetail> {
     let t0 = Instant::now();
     let r = &inst.robot;
     let q_start = r.arm_q.unwrap_or(ARM_Q_PARKED);
@@ -91,14 +121,20 @@ pub fn cap_grasp_trial(
     let plan = match plan {
         Ok(p) => p,
         Err(e) => {
-            return Ok(CapGraspTrial {
-                pose_source: pose_source.into(),
-                planned: false,
-                success: false,
-                failure: Some(format!("planning: {e}")),
-                lift_mm: 0.0,
-                sim_s: 0.0,
-                wall_s: t0.elapsed().as_secs_f64(),
+            return Ok(CapGraspDetail {
+                trial: CapGraspTrial {
+                    pose_source: pose_source.into(),
+                    planned: false,
+                    success: false,
+                    failure: Some(format!("planning: {e}")),
+                    lift_mm: 0.0,
+                    sim_s: 0.0,
+                    wall_s: t0.elapsed().as_secs_f64(),
+                },
+                peak_contact_force_n: 0.0,
+                peak_finger_engine_force_n: 0.0,
+                engine_shift_mm: 0.0,
+                engine_rotation_deg: 0.0,
             })
         }
     };
@@ -112,12 +148,251 @@ pub fn cap_grasp_trial(
     monitor.run_plan(&mut world, 0.5, None);
     let cap = inst.object("cap").context("the scene has no cap")?;
     let score = score_cap_grasp(&world, &monitor, &cap.t_world_object)?;
-    Ok(CapGraspTrial {
+    let (shift, rot) = monitor.engine_motion(&world)?;
+    Ok(CapGraspDetail {
+        trial: CapGraspTrial {
+            pose_source: pose_source.into(),
+            planned: true,
+            success: score.success,
+            failure: score.failure.map(|f| format!("{f:?}")),
+            lift_mm: score.lift_m * 1e3,
+            sim_s: world.time_s(),
+            wall_s: t0.elapsed().as_secs_f64(),
+        },
+        peak_contact_force_n: monitor.peak_contact_n,
+        peak_finger_engine_force_n: monitor.peak_finger_engine_n,
+        engine_shift_mm: shift * 1e3,
+        engine_rotation_deg: rot.to_degrees(),
+    })
+}
+
+/// `t_world_engine` displaced by `offset_m` (world frame, m) and turned by `yaw_rad` about the world z axis
+/// through the engine frame's origin: the "estimate" of an offset trial.
+pub fn offset_pose(t_world_engine: &Isometry3<f64>, offset_m: &Vector3<f64>, yaw_rad: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(t_world_engine.translation.vector + offset_m),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_rad) * t_world_engine.rotation,
+    )
+}
+
+/// A random engine placement within the arm's reach on the table, in the robot base's frame: x 0.60..0.80 m
+/// forward, y −0.15..0.15 m, yaw −0.6..0.6 rad, at the scene engine's height.
+pub fn random_engine_pose(base: &SceneInstance, rng: &mut impl Rng) -> anyhow::Result<Isometry3<f64>> {
+    let e = base.first_of_class(ObjectClass::Engine).context("the scene has no engine")?.t_world_object;
+    let t_world_base = base.robot.t_world_base;
+    let p_base = Vector3::new(rng.random_range(0.60..0.80), rng.random_range(-0.15..0.15), 0.0);
+    let yaw = rng.random_range(-0.6..0.6);
+    let mut p = t_world_base * nalgebra::Point3::from(p_base);
+    p.z = e.translation.z;
+    let r = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw + t_world_base.rotation.euler_angles().2);
+    Ok(Isometry3::from_parts(Translation3::from(p.coords), r))
+}
+
+/// The task-only scene of a randomised trial: the table(s), the engine moved to `t_world_engine` with its cap
+/// seated, and the funnel; the other objects (bottle, clutter) are removed so the new placement cannot
+/// overlap them.
+pub fn moved_engine_scene(base: &SceneInstance, t_world_engine: &Isometry3<f64>) -> SceneInstance {
+    let mut s = base.clone();
+    s.objects.retain(|o| {
+        matches!(o.class, ObjectClass::Engine | ObjectClass::Cap | ObjectClass::Funnel) || o.is_static
+    });
+    for o in &mut s.objects {
+        match o.class {
+            ObjectClass::Engine => o.t_world_object = *t_world_engine,
+            ObjectClass::Cap => o.t_world_object = t_world_engine * scenes::objects::t_engine_cap_seated(),
+            _ => {}
+        }
+    }
+    s
+}
+
+/// The outcome of one physical funnel-insertion trial (all numbers from the physics state of the true scene).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct FunnelInsertionTrial {
+    /// Which estimate the plan used (method name, or "truth (oracle)").
+    pub pose_source: String,
+    /// Planned at all? (`false`: the planner found no collision-free plan for the estimate.)
+    pub planned: bool,
+    /// Success from the physics state: tip ≥ 21 mm below the rim and inside the bore, engine moved < 2 mm and
+    /// < 1°.
+    pub success: bool,
+    /// Named failure mode (`rim_collision`, `engine_pushed`, `slipped_in_hand`, `missed`), or the planning
+    /// error.
+    pub failure: Option<String>,
+    /// Depth of the funnel tip below the true port rim at the end, along the port axis (mm, positive inside).
+    pub tip_depth_mm: f64,
+    /// Distance of the tip centre from the true port axis at the end (mm).
+    pub tip_radial_mm: f64,
+    /// Engine translation over the trial (mm).
+    pub engine_shift_mm: f64,
+    /// Engine rotation over the trial (deg).
+    pub engine_rotation_deg: f64,
+    /// Largest contact force on the robot or the funnel, grip contacts excluded (N).
+    pub peak_contact_force_n: f64,
+    /// Largest funnel–engine contact force (N).
+    pub peak_funnel_engine_force_n: f64,
+    /// How far the funnel moved in the hand between the grasp and the end (mm).
+    pub slip_in_hand_mm: f64,
+    /// Simulated seconds.
+    pub sim_s: f64,
+    /// Wall time of planning + physics, s.
+    pub wall_s: f64,
+}
+
+/// Angle between the held funnel's axis and the approach axis (TCP z) in insertion trials (rad): 80°. The
+/// planner's default 45° puts the funnel's bowl through the gripper body (the palm and the finger links), so
+/// the pads cannot hold it where it is planned; below about 70° the bowl still touches the palm and the
+/// funnel pivots between the pads; larger angles bring the palm down towards the engine.
+pub const FUNNEL_HOLD_PHI_RAD: f64 = 80.0 * std::f64::consts::PI / 180.0;
+
+/// The insertion planner's parameters in physics trials: the funnel held at [`FUNNEL_HOLD_PHI_RAD`], the tip
+/// aimed [`INSERTION_OVERTRAVEL_M`] past the scored depth, the rest default.
+pub fn funnel_insertion_params() -> InsertionParams {
+    InsertionParams {
+        t_tcp_funnel: planning::tasks::t_tcp_funnel(FUNNEL_HOLD_PHI_RAD),
+        insertion_depth_m: INSERTION_TRAVEL_M + INSERTION_OVERTRAVEL_M,
+        ..InsertionParams::default()
+    }
+}
+
+/// How far past the scored 21 mm the planner aims the tip (m): the servo's sag under the funnel's weight and
+/// the contact compliance leave the tip a fraction of a millimetre short of the planned depth, and aiming at
+/// the threshold itself would score a clean insertion as a miss.
+pub const INSERTION_OVERTRAVEL_M: f64 = 0.002;
+
+/// Gap between each pad and the funnel's collar when an insertion trial starts (m).
+pub const FUNNEL_PAD_GAP_M: f64 = 0.0002;
+
+/// Time the gripper gets to close on the funnel's collar before the insertion plan starts (s).
+pub const FUNNEL_GRASP_SETTLE_S: f64 = 0.3;
+
+/// Plans a funnel insertion from `t_world_engine_estimate` and runs it in physics on the true scene.
+///
+/// The funnel is attached at the start (the planner's assumption, in-hand pose of
+/// [`funnel_insertion_params`]): the physics world starts with the cap already removed (not in the world), the arm at the scene's
+/// start configuration, and the funnel between the pads [`FUNNEL_PAD_GAP_M`] clear of its collar; the gripper closes for
+/// [`FUNNEL_GRASP_SETTLE_S`], then the plan (approach above the estimated port, descend 21 mm along its axis,
+/// hold) runs against the true engine.
+pub fn funnel_insertion_trial(
+    inst: &SceneInstance,
+    t_world_engine_estimate: &Isometry3<f64>,
+    pose_source: &str,
+) -> anyhow::Result<FunnelInsertionTrial> {
+    let t0 = Instant::now();
+    let r = &inst.robot;
+    let q_start = r.arm_q.unwrap_or(ARM_Q_PARKED);
+    let arm = Arm::iiwa(r.t_world_base, [r.head_pan, r.head_tilt], GRIPPER_MAX_OPENING_M)?;
+    let engine_obj = inst.first_of_class(ObjectClass::Engine).context("the scene has no engine")?;
+    let funnel_obj = inst.first_of_class(ObjectClass::Funnel).context("the scene has no funnel")?;
+    let caps: Vec<&str> =
+        inst.objects.iter().filter(|o| o.class == ObjectClass::Cap).map(|o| o.name.as_str()).collect();
+    let mut excluded = caps.clone();
+    excluded.push(&funnel_obj.name);
+    let obstacles = world_from_scene(
+        arm.collision.clone(),
+        arm.t_world_base,
+        inst,
+        ObstacleModel::ExactEngine,
+        &excluded,
+    )?;
+    let settings = PlannerSettings::for_arm(&arm);
+    let params = funnel_insertion_params();
+    let failed = |failure: String| FunnelInsertionTrial {
+        pose_source: pose_source.into(),
+        planned: false,
+        success: false,
+        failure: Some(failure),
+        tip_depth_mm: f64::NAN,
+        tip_radial_mm: f64::NAN,
+        engine_shift_mm: 0.0,
+        engine_rotation_deg: 0.0,
+        peak_contact_force_n: 0.0,
+        peak_funnel_engine_force_n: 0.0,
+        slip_in_hand_mm: 0.0,
+        sim_s: 0.0,
+        wall_s: t0.elapsed().as_secs_f64(),
+    };
+    let plan = match plan_funnel_insertion(
+        &arm,
+        &obstacles,
+        &engine_obj.name,
+        t_world_engine_estimate,
+        &q_start,
+        &settings,
+        &params,
+    ) {
+        Ok(p) => p,
+        Err(e) => return Ok(failed(format!("planning: {e}"))),
+    };
+
+    // The true scene, cap out, funnel in the hand.
+    let mut truth = inst.clone();
+    truth.objects.retain(|o| o.class != ObjectClass::Cap);
+    let t_world_funnel_held = arm.world_tcp(&q_start) * params.t_tcp_funnel;
+    for o in &mut truth.objects {
+        if o.name == funnel_obj.name {
+            o.t_world_object = t_world_funnel_held;
+        }
+    }
+    let sys = system();
+    let mut spec = sim::physics::setup::world_from_scene(&sys, &truth, &q_start)
+        .context("building the physics world")?;
+    for (joint, value) in spec.initial_positions.iter_mut() {
+        if joint == names::JOINT_GRIPPER {
+            // Each finger's travel: pads 0.2 mm outside the collar's ridges, so the grip takes hold within a
+            // few milliseconds; from farther out the funnel falls for as long as the pads travel and sits
+            // millimetres lower in the hand than planned.
+            *value = funnel::FUNNEL_COLLAR_RADIUS_M + FUNNEL_PAD_GAP_M;
+        }
+    }
+    let mut world =
+        PhysicsWorld::new(&spec, PhysicsParams::default()).context("creating the physics world")?;
+    let hold = ControlPlan {
+        arm: JointPath {
+            joint_names: world.arm_joint_names(),
+            knots: vec![
+                JointKnot { time_s: 0.0, positions: q_start.to_vec(), velocities: vec![0.0; 7] },
+                JointKnot {
+                    time_s: FUNNEL_GRASP_SETTLE_S,
+                    positions: q_start.to_vec(),
+                    velocities: vec![0.0; 7],
+                },
+            ],
+        },
+        gripper: vec![GripperEvent { time_s: 0.0, action: GripperAction::Close }],
+    };
+    world.set_plan(hold).context("loading the grasp hold")?;
+    world.run_plan(0.0);
+    let t_tcp_funnel_grasped =
+        world.link_pose(names::TCP)?.inverse() * world.object_pose(&funnel_obj.name)?;
+    world.reset_pair_stats();
+    world.set_plan(control_plan(&plan.plan)).context("loading the plan")?;
+    let mut monitor = TrialMonitor::new(&world, &funnel_obj.name, &engine_obj.name)?;
+    let tip = funnel::t_funnel_tip();
+    let port = engine::t_engine_port();
+    monitor.run_plan(&mut world, 0.2, Some((&tip, &port)));
+    let score = score_funnel_insertion(
+        &world,
+        &monitor,
+        &tip,
+        &port,
+        engine::PORT_RADIUS_M,
+        funnel::FUNNEL_TIP_OUTER_RADIUS_M,
+        names::TCP,
+        &t_tcp_funnel_grasped,
+    )?;
+    Ok(FunnelInsertionTrial {
         pose_source: pose_source.into(),
         planned: true,
         success: score.success,
-        failure: score.failure.map(|f| format!("{f:?}")),
-        lift_mm: score.lift_m * 1e3,
+        failure: score.failure.map(|f| sim::scoring::trial::mode_name(&f)),
+        tip_depth_mm: score.tip_depth_m * 1e3,
+        tip_radial_mm: score.tip_radial_m * 1e3,
+        engine_shift_mm: score.engine_shift_m * 1e3,
+        engine_rotation_deg: score.engine_rotation_rad.to_degrees(),
+        peak_contact_force_n: monitor.peak_contact_n,
+        peak_funnel_engine_force_n: monitor.peak_object_engine_n,
+        slip_in_hand_mm: score.slip_in_hand_m * 1e3,
         sim_s: world.time_s(),
         wall_s: t0.elapsed().as_secs_f64(),
     })

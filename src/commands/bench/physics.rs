@@ -48,5 +48,36 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
             report.contact_pairs
         );
     }
+    #[cfg(feature = "mujoco")]
+    mujoco_column(args, &spec, &report)?;
+    Ok(())
+}
+
+/// The same scene, step and sway in MuJoCo (feature `mujoco`), in the same run, and the speed ratio.
+#[cfg(feature = "mujoco")]
+fn mujoco_column(
+    args: &PhysicsBenchArgs,
+    spec: &sim::physics::WorldSpec,
+    rapier: &sim::physics::bench::PhysicsBenchReport,
+) -> anyhow::Result<()> {
+    let report = sim::mujoco::bench::measure(spec, &PhysicsParams::default(), args.steps, args.repeats)?;
+    // rapier's real-time factor over MuJoCo's: above 1, rapier is faster.
+    let ratio = rapier.realtime_factor / report.realtime_factor;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+        println!("{}", serde_json::json!({ "rapier_over_mujoco": ratio }));
+    } else {
+        println!(
+            "{}: {:.1} us/step, {:.0} steps/s, {:.1}x real time at {} Hz ({} bodies, {} contact pairs)",
+            report.engine,
+            report.us_per_step,
+            report.steps_per_s,
+            report.realtime_factor,
+            (1.0 / report.dt_s).round(),
+            report.bodies,
+            report.contact_pairs
+        );
+        println!("rapier / mujoco real-time factor: {ratio:.2}");
+    }
     Ok(())
 }

@@ -1,0 +1,241 @@
+//! The JSON lines of the grasp and insertion experiments (`results.jsonl`): one per engine estimate (frame ×
+//! method) and one per physical trial, each with the trial index `dsr merge` orders by, the seeds, the package
+//! version, timings and which stages were real and which oracle.
+
+use perception::registration::PoseError;
+use robots::sensor::PoseRecord;
+use serde::{Deserialize, Serialize};
+
+use crate::pipeline::estimate::{CalibrationSource, LabelSource, Method};
+use crate::pipeline::sweep::StageTimes;
+
+use super::setup::EngineFrameEstimate;
+
+/// One line of `results.jsonl`, tagged by `"record"`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "record", rename_all = "snake_case")]
+pub enum Line {
+    /// An engine pose estimate.
+    Estimate(EstimateLine),
+    /// A physical trial.
+    Trial(TrialLine),
+}
+
+impl Line {
+    /// Parses JSON lines, naming the line that is malformed.
+    pub fn parse_all(lines: &[String]) -> anyhow::Result<Vec<Line>> {
+        lines
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+            .map(|(i, l)| {
+                serde_json::from_str(l).map_err(|e| anyhow::anyhow!("results.jsonl line {}: {e}", i + 1))
+            })
+            .collect()
+    }
+}
+
+/// Which stages of the pipeline were real and which oracle, for one record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stages {
+    /// Labels: `cnn` (real) or `oracle` (the simulator's label images).
+    pub labels: LabelSource,
+    /// Camera parameters: `calibrated` (real), `nominal` or `oracle`.
+    pub calibration: CalibrationSource,
+    /// The object pose the planner got: `estimated` (from perception) or `oracle` (the true pose).
+    pub pose: PoseSource,
+    /// The physics engine that executed a trial (`rapier`), absent for estimates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub physics: Option<String>,
+}
+
+/// Where a planner's object pose came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PoseSource {
+    /// Perception's estimate.
+    Estimated,
+    /// The simulator's true pose (the ceiling).
+    Oracle,
+}
+
+/// One engine estimate of one method in one frame of one look.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EstimateLine {
+    /// `exp2` or `exp3`.
+    pub experiment: String,
+    /// Trial index (the engine placement's index; what shards select).
+    pub trial: usize,
+    /// Look number at this placement (0 in exp2; the insertion number in exp3).
+    pub look: usize,
+    /// Frame number within the look.
+    pub frame: usize,
+    /// Registration method.
+    pub method: Method,
+    /// Whether this is the look's final estimate (the one a trial plans from).
+    pub final_estimate: bool,
+    /// Scene name.
+    pub scene: String,
+    /// Experiment seed.
+    pub seed: u64,
+    /// Scene instance seed of the placement.
+    pub scene_seed: u64,
+    /// Sensor noise seed of the look.
+    pub noise_seed: u64,
+    /// Real vs oracle stages.
+    pub stages: Stages,
+    /// Estimated `T_world_engine`, when there is one.
+    pub estimate: Option<PoseRecord>,
+    /// The estimate as x, y, z (m), roll, pitch, yaw (rad).
+    pub xyz_rpy: Option<[f64; 6]>,
+    /// The true pose as x, y, z (m), roll, pitch, yaw (rad).
+    pub truth_xyz_rpy: [f64; 6],
+    /// Error against the truth.
+    pub error: Option<PoseError>,
+    /// Why there is no estimate.
+    pub failure: Option<String>,
+    /// Points in the engine crop.
+    pub crop_points: usize,
+    /// Registration wall time (crop + SegICP), ms.
+    pub ms: f64,
+    /// The frame's stage timings, ms (render is the simulator's cost).
+    pub times: StageTimes,
+    /// Capture time of the frame within the look, s.
+    pub time_s: f64,
+    /// Surfels in the fused map after the frame.
+    pub surfels: usize,
+    /// IoU of the CNN's engine pixels with the true ones (CNN labels only).
+    pub engine_iou: Option<f64>,
+    /// Package version.
+    pub version: String,
+}
+
+/// One physical trial (cap grasp or funnel insertion) planned from one pose.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrialLine {
+    /// `exp2` or `exp3`.
+    pub experiment: String,
+    /// Trial index (the engine placement's index).
+    pub trial: usize,
+    /// Look / attempt number at this placement.
+    pub look: usize,
+    /// `cap_grasp` or `funnel_insertion`.
+    pub task: String,
+    /// `segicp`, `segicp-dsr` or `oracle`.
+    pub pose_source: String,
+    /// Real vs oracle stages (labels and calibration are those of the run; the pose says if it was oracle).
+    pub stages: Stages,
+    /// Scene instance seed of the placement.
+    pub scene_seed: u64,
+    /// Experiment seed.
+    pub seed: u64,
+    /// Error of the pose the plan used, against the truth (zero for the oracle).
+    pub pose_error: Option<PoseError>,
+    /// Whether physics ran (false: no estimate to plan from, or the planner found no plan).
+    pub executed: bool,
+    /// Success, scored from the physics state.
+    pub success: bool,
+    /// Named failure mode, planning error, or why it did not run.
+    pub failure: Option<String>,
+    /// The trial's own result (planning and physics details).
+    pub detail: serde_json::Value,
+    /// Simulated seconds.
+    pub sim_s: f64,
+    /// Wall time of planning + physics, s.
+    pub wall_s: f64,
+    /// Package version.
+    pub version: String,
+}
+
+/// The pose-source name of a method in trial lines.
+pub fn method_key(m: Method) -> &'static str {
+    match m {
+        Method::SegIcp => "segicp",
+        Method::SegIcpDsr => "segicp-dsr",
+    }
+}
+
+/// The display name of a trial line's pose source.
+pub fn source_name(key: &str) -> &str {
+    match key {
+        "segicp" => "SegICP",
+        "segicp-dsr" => "SegICP-DSR",
+        "oracle" => "oracle (true pose)",
+        other => other,
+    }
+}
+
+/// Builds the estimate line of `e`.
+#[allow(clippy::too_many_arguments)]
+pub fn estimate_line(
+    experiment: &str,
+    trial: usize,
+    look: usize,
+    e: &EngineFrameEstimate,
+    final_estimate: bool,
+    scene: &str,
+    seed: u64,
+    scene_seed: u64,
+    noise_seed: u64,
+    labels: LabelSource,
+    calibration: CalibrationSource,
+    truth: [f64; 6],
+) -> EstimateLine {
+    EstimateLine {
+        experiment: experiment.into(),
+        trial,
+        look,
+        frame: e.frame,
+        method: e.method,
+        final_estimate,
+        scene: scene.into(),
+        seed,
+        scene_seed,
+        noise_seed,
+        stages: Stages { labels, calibration, pose: PoseSource::Estimated, physics: None },
+        estimate: e.estimate.t_world_object.as_ref().ok().map(PoseRecord::from),
+        xyz_rpy: super::setup::estimate_xyz_rpy(&e.estimate),
+        truth_xyz_rpy: truth,
+        error: e.error,
+        failure: e.estimate.t_world_object.as_ref().err().cloned(),
+        crop_points: e.estimate.crop_points,
+        ms: e.estimate.ms,
+        times: e.times,
+        time_s: e.time_s,
+        surfels: e.surfels,
+        engine_iou: e.engine_iou,
+        version: env!("CARGO_PKG_VERSION").into(),
+    }
+}
+
+/// `cnn` or `oracle`.
+pub fn label_name(l: LabelSource) -> &'static str {
+    match l {
+        LabelSource::Cnn => "cnn",
+        LabelSource::Oracle => "oracle",
+    }
+}
+
+/// Which stages of a run were real and which oracle, in words, for a report (`task`: e.g. "cap grasps").
+pub fn stages_text(labels: LabelSource, calibration: CalibrationSource, task: &str) -> String {
+    format!(
+        "Stages: rendering and sensor noise simulated (Kinect1 model); labels {} ({}); camera parameters {} ({}); \
+         the engine pose of the SegICP and SegICP-DSR rows estimated by perception, of the oracle row the \
+         simulator's truth; {task} planned by the planning crate from that pose, executed and scored in rapier \
+         physics on the true scene.",
+        label_name(labels),
+        if labels == LabelSource::Cnn { "real: the segmentation CNN" } else { "ORACLE: the simulator's label images" },
+        calibration.name(),
+        match calibration {
+            CalibrationSource::Calibrated => "real: fitted from target images by the calibration pipeline",
+            CalibrationSource::Nominal => "uncalibrated data-sheet values",
+            CalibrationSource::Oracle => "ORACLE: the simulator's true device",
+        }
+    )
+}
+
+/// The error of a line's estimate at the engine's fill port, mm ([`super::pose_stats::port_error_mm`]).
+pub fn line_port_error_mm(e: &EstimateLine) -> Option<f64> {
+    let t = e.estimate.as_ref()?.to_isometry()?;
+    Some(super::pose_stats::port_error_mm(&t, &super::pose_stats::from_xyz_rpy(&e.truth_xyz_rpy)))
+}
