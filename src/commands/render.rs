@@ -4,11 +4,11 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Isometry3;
 use robots::models::{names, system};
-use robots::sensor::{FrameDirWriter, JointState};
+use robots::sensor::{Frame, FrameDirWriter, FrameTruth, JointState};
 use robots::{Kinect1Device, SystemModel};
 use scenes::{Scene, SceneInstance};
 use serde::Serialize;
@@ -50,9 +50,80 @@ pub struct RenderArgs {
     /// Arm joints J1..J7 (rad, comma separated); default: the scene's arm pose, else a pose in view.
     #[arg(long, value_delimiter = ',', num_args = 7)]
     pub arm_q: Option<Vec<f64>>,
+    /// Which renderer: `cpu` (the ray-caster, always built) or `gpu` (wgpu; needs a build with
+    /// `--features gpu` and a Vulkan, Metal, DX12 or GL adapter). Same frames up to a thin silhouette band.
+    #[arg(long, value_enum, default_value_t = Backend::Cpu)]
+    pub backend: Backend,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The renderer behind `dsr render` and `dsr bench render`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// The CPU ray-caster (`sim::render`).
+    #[default]
+    Cpu,
+    /// The wgpu rasteriser (`sim::gpu`, feature `gpu`).
+    Gpu,
+}
+
+/// A Kinect1 frame source: the CPU path, or the GPU renderer with the same noise model.
+pub enum FrameRenderer {
+    /// `Kinect1Sim::capture`.
+    Cpu,
+    /// `sim::gpu::GpuRenderer::capture`.
+    #[cfg(feature = "gpu")]
+    Gpu(Box<sim::gpu::GpuRenderer>),
+}
+
+impl FrameRenderer {
+    /// Opens `backend`. `gpu` fails with one line pointing to `--backend cpu` when the binary was built
+    /// without the `gpu` feature or no usable adapter exists.
+    pub fn open(backend: Backend) -> anyhow::Result<Self> {
+        match backend {
+            Backend::Cpu => Ok(Self::Cpu),
+            #[cfg(feature = "gpu")]
+            Backend::Gpu => {
+                let r = sim::gpu::GpuRenderer::new().context("opening the GPU renderer")?;
+                tracing::info!(adapter = %r.adapter_summary(), "gpu renderer");
+                Ok(Self::Gpu(Box::new(r)))
+            }
+            #[cfg(not(feature = "gpu"))]
+            Backend::Gpu => bail!(
+                "--backend gpu: this dsr was built without the gpu feature (cargo build --release --features gpu); \
+                 use --backend cpu"
+            ),
+        }
+    }
+
+    /// The adapter in one line (`cpu` for the CPU path).
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Cpu => "cpu".into(),
+            #[cfg(feature = "gpu")]
+            Self::Gpu(r) => format!("gpu: {}", r.adapter_summary()),
+        }
+    }
+
+    /// One Kinect1 capture (see `Kinect1Sim::capture`), IR optical frame at `t_world_ir`.
+    pub fn capture(
+        &mut self,
+        kinect: &Kinect1Sim,
+        scene: &RenderScene,
+        t_world_ir: &Isometry3<f64>,
+        index: u64,
+        time_s: f64,
+        joints: JointState,
+    ) -> anyhow::Result<(Frame, FrameTruth)> {
+        match self {
+            Self::Cpu => Ok(kinect.capture(scene, t_world_ir, index, time_s, joints)),
+            #[cfg(feature = "gpu")]
+            Self::Gpu(r) => Ok(r.capture(kinect, scene, t_world_ir, index, time_s, joints)?),
+        }
+    }
 }
 
 /// What `dsr render` reports.
@@ -68,6 +139,10 @@ pub struct RenderSummary {
     pub seed: u64,
     /// Noise model on?
     pub noise: bool,
+    /// Renderer used.
+    pub backend: Backend,
+    /// The renderer in one line (`cpu`, or `gpu: <adapter> (<backend>, <device type>)`).
+    pub renderer: String,
     /// Triangles drawn per frame (scene + robot).
     pub triangles: usize,
     /// Mean fraction of valid depth pixels, percent.
@@ -113,6 +188,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         println!("frames       {}", summary.frames);
         println!("out          {}", summary.out.display());
         println!("noise        {}", if summary.noise { "on" } else { "off" });
+        println!("renderer     {}", summary.renderer);
         println!("triangles    {}", summary.triangles);
         println!("valid depth  {:.1} %", summary.valid_depth_percent);
         println!(
@@ -128,6 +204,7 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<RenderSummary> {
     if args.frames == 0 {
         bail!("--frames must be at least 1");
     }
+    let mut renderer = FrameRenderer::open(args.backend)?;
     let scene = Scene::resolve(&args.scene).with_context(|| format!("loading scene {}", args.scene))?;
     let inst = scene.instantiate(args.seed).with_context(|| format!("instantiating scene {}", scene.name))?;
     let sys = system();
@@ -156,8 +233,16 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<RenderSummary> {
         render_scene.set_robot(&sys, &inst.robot.t_world_base, &q);
         let t0 = Instant::now();
         let pose = inst.robot.t_world_base * device.t_root_ir(&sys, &q);
-        let (frame, truth) =
-            kinect.capture(&render_scene, &pose, i as u64, i as f64 * FRAME_PERIOD_S, joint_state(&sys, &q));
+        let (frame, truth) = renderer
+            .capture(
+                &kinect,
+                &render_scene,
+                &pose,
+                i as u64,
+                i as f64 * FRAME_PERIOD_S,
+                joint_state(&sys, &q),
+            )
+            .with_context(|| format!("rendering frame {i}"))?;
         render_s += t0.elapsed().as_secs_f64();
         let valid = frame.depth_mm.pixels().filter(|p| p[0] > 0).count() as f64 / frame.depth_mm.len() as f64;
         valid_sum += valid;
@@ -175,6 +260,8 @@ pub fn render(args: &RenderArgs) -> anyhow::Result<RenderSummary> {
         out: args.out.clone(),
         seed: args.seed,
         noise: !args.no_noise,
+        backend: args.backend,
+        renderer: renderer.describe(),
         triangles: render_scene.num_triangles(),
         valid_depth_percent: 100.0 * valid_sum / n,
         ms_per_frame_render: 1e3 * render_s / n,
