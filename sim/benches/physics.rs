@@ -13,7 +13,7 @@ fn physics(c: &mut Criterion) {
     let spec =
         world_from_scene(&system, &instance, &[0.0, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0]).expect("world spec");
     let mut world = PhysicsWorld::new(&spec, PhysicsParams::default()).expect("world");
-    world.run_for(0.2);
+    world.run_for(bench::SETTLE_S);
     let plan = bench::sway_plan(&world, 1000.0);
     world.set_plan(plan).expect("plan");
     let snap = world.snapshot();

@@ -33,8 +33,8 @@ fn sway_plan(world: &MujocoWorld, duration_s: f64) -> ControlPlan {
     ControlPlan { arm: JointPath { joint_names: names, knots }, gripper: Vec::new() }
 }
 
-/// Times `repeats` runs of `steps` steps of `spec` in MuJoCo, each from a freshly built world after a 0.2 s
-/// settle with the sway installed (model compilation and settling are not timed), and reports the median.
+/// Times `repeats` runs of `steps` steps of `spec` in MuJoCo, each from a freshly built world after a
+/// [`crate::physics::bench::SETTLE_S`] settle with the sway installed (model compilation and settling are not timed), and reports the median.
 pub fn measure(
     spec: &WorldSpec,
     params: &PhysicsParams,
@@ -45,7 +45,7 @@ pub fn measure(
     let mut last = None;
     for _ in 0..repeats.max(1) {
         let mut world = MujocoWorld::new(spec, params.clone())?;
-        world.run_for(0.2);
+        world.run_for(crate::physics::bench::SETTLE_S);
         let plan = sway_plan(&world, steps as f64 * params.dt + 1.0);
         world.set_plan(plan)?;
         let t0 = Instant::now();
@@ -70,5 +70,7 @@ pub fn measure(
         realtime_factor: params.dt / per_step,
         contact_pairs,
         bodies,
+        // MuJoCo steps every body every step.
+        awake_objects: spec.objects.iter().filter(|o| !o.is_static).count(),
     })
 }

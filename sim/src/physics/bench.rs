@@ -29,6 +29,8 @@ pub struct PhysicsBenchReport {
     pub contact_pairs: usize,
     /// Bodies in the world (robot bodies and objects).
     pub bodies: usize,
+    /// Objects awake at the end (the others rest asleep on the table; see `PhysicsParams::sleeping`).
+    pub awake_objects: usize,
 }
 
 /// A slow sway of every arm joint (±0.1 rad around the current targets, 4 s period) for `duration_s`.
@@ -50,14 +52,18 @@ pub fn sway_plan(world: &PhysicsWorld, duration_s: f64) -> ControlPlan {
     ControlPlan { arm: JointPath { joint_names: names, knots }, gripper: Vec::new() }
 }
 
-/// Times `repeats` runs of `steps` steps from the same snapshot of `world` (after a 0.2 s settle) and
+/// Settling time before the timed runs (s): the objects come to rest on the table (and fall asleep when
+/// sleeping is on) while the arm holds still.
+pub const SETTLE_S: f64 = 1.0;
+
+/// Times `repeats` runs of `steps` steps from the same snapshot of `world` (after a [`SETTLE_S`] settle) and
 /// reports the median.
 pub fn measure(
     world: &mut PhysicsWorld,
     steps: u64,
     repeats: usize,
 ) -> Result<PhysicsBenchReport, PhysicsError> {
-    world.run_for(0.2);
+    world.run_for(SETTLE_S);
     let plan = sway_plan(world, steps as f64 * world.params().dt + 1.0);
     world.set_plan(plan)?;
     let snap = world.snapshot();
@@ -82,5 +88,6 @@ pub fn measure(
         realtime_factor: world.params().dt / per_step,
         contact_pairs: world.contacts_now().len(),
         bodies: world.robot().bodies.len() + world.objects().len(),
+        awake_objects: world.awake_objects(),
     })
 }

@@ -7,12 +7,12 @@
 //! - cap: the plug and the knurled grip as two cylinders;
 //! - funnel: the bowl as a thin conical shell of wedges, the collar, taper and spout as solid pieces (their
 //!   outer surfaces are what touches anything);
-//! - table: its top slab; everything else: the hull of its mesh.
+//! - table: its top slab; everything else: the hull of its mesh's support points in 64 directions.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use scenes::objects::{cap, engine, funnel, table, ObjectKind};
 
-use super::objects::{bore_ring, conical_shell, hull_piece};
+use super::objects::{bore_ring, conical_shell, reduced_hull_piece, REDUCED_HULL_DIRECTIONS};
 use super::shapes::{ConvexGeometry, ConvexPiece};
 
 /// Boxes around the fill-port bore.
@@ -52,7 +52,7 @@ pub fn pieces_for(kind: &ObjectKind) -> Vec<ConvexPiece> {
                 ConvexGeometry::Box { half_extents: Vector3::new(0.5 * sx, 0.5 * sy, 0.5 * sz) },
             )]
         }
-        other => vec![hull_piece(&other.mesh())],
+        other => vec![reduced_hull_piece(&other.mesh(), REDUCED_HULL_DIRECTIONS)],
     }
 }
 

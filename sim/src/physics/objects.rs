@@ -112,3 +112,38 @@ pub fn conical_shell(
 pub fn hull_piece(mesh: &scenes::TriMesh) -> ConvexPiece {
     ConvexPiece::new(Isometry3::identity(), ConvexGeometry::Hull { points: mesh.vertices.clone() })
 }
+
+/// Directions of [`reduced_hull_piece`]'s support points.
+pub const REDUCED_HULL_DIRECTIONS: usize = 64;
+
+/// The hull of a mesh's support points in `directions` directions spread evenly over the sphere (a Fibonacci
+/// lattice): at most `directions` vertices, inside the full hull and touching it in every one of those
+/// directions. A box keeps its eight corners; a smooth or crumpled mesh (a bottle, a rag) loses the vertices
+/// that cost the contact queries most and matter least. For clutter, which only rests on and bumps into things.
+pub fn reduced_hull_piece(mesh: &scenes::TriMesh, directions: usize) -> ConvexPiece {
+    let n = directions.max(4);
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let mut chosen: Vec<usize> = Vec::with_capacity(n);
+    for i in 0..n {
+        let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let a = golden * i as f64;
+        let d = Vector3::new(r * a.cos(), r * a.sin(), z);
+        let best = mesh
+            .vertices
+            .iter()
+            .enumerate()
+            .max_by(|(_, p), (_, q)| p.coords.dot(&d).total_cmp(&q.coords.dot(&d)))
+            .map(|(k, _)| k);
+        if let Some(k) = best {
+            if !chosen.contains(&k) {
+                chosen.push(k);
+            }
+        }
+    }
+    let points: Vec<Point3<f64>> = chosen.iter().map(|&k| mesh.vertices[k]).collect();
+    if points.len() < 4 {
+        return hull_piece(mesh);
+    }
+    ConvexPiece::new(Isometry3::identity(), ConvexGeometry::Hull { points })
+}

@@ -46,6 +46,16 @@ pub struct PhysicsParams {
     pub robot_friction: f64,
     /// Friction of the floor.
     pub floor_friction: f64,
+    /// Let objects at rest sleep (rapier islands: a resting object, or a pile of them on the fixed table, is
+    /// left out of the solver until a contact or a joint with an awake body wakes it). The robot never
+    /// sleeps, so anything it touches is awake. Thresholds below.
+    pub sleeping: bool,
+    /// Speed of an object's centre of mass under which it may sleep (m/s).
+    pub sleep_linear_mps: f64,
+    /// Angular speed under which an object may sleep (rad/s).
+    pub sleep_angular_rps: f64,
+    /// Time below both thresholds before an object sleeps (s).
+    pub sleep_after_s: f64,
 }
 
 impl Default for PhysicsParams {
@@ -70,6 +80,11 @@ impl Default for PhysicsParams {
             pad_friction: 0.9,
             robot_friction: 0.5,
             floor_friction: 0.8,
+            sleeping: true,
+            // Far below rapier's game defaults (0.05 m/s, 0.5 rad/s): a slowly sliding object must not freeze.
+            sleep_linear_mps: 1e-3,
+            sleep_angular_rps: 1e-2,
+            sleep_after_s: 0.2,
         }
     }
 }
@@ -87,6 +102,9 @@ impl PhysicsParams {
         }
         if !(self.finger_speed_mps >= 0.02 && self.finger_speed_mps <= 0.15) {
             return Err(bad("finger_speed_mps (2F-85: 0.02..0.15)", self.finger_speed_mps));
+        }
+        if !(self.sleep_linear_mps >= 0.0 && self.sleep_angular_rps >= 0.0 && self.sleep_after_s >= 0.0) {
+            return Err(bad("sleep_linear_mps / sleep_angular_rps / sleep_after_s (must be >= 0)", f64::NAN));
         }
         if self.solver_iterations == 0 {
             return Err(bad("solver_iterations", 0.0));

@@ -403,8 +403,15 @@ impl PhysicsWorld {
             let owner = owners.len();
             owners.push(Owner { name: o.name.clone(), kind: OwnerKind::Object(i) });
             let builder = if o.is_static { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
-            let h =
-                rapier.bodies.insert(builder.pose(iso_to_rapier(&o.t_world_object)).can_sleep(false).build());
+            let can_sleep = params.sleeping && !o.is_static;
+            let mut rb = builder.pose(iso_to_rapier(&o.t_world_object)).can_sleep(can_sleep).build();
+            if can_sleep {
+                let a = rb.activation_mut();
+                a.normalized_linear_threshold = params.sleep_linear_mps;
+                a.angular_threshold = params.sleep_angular_rps;
+                a.time_until_sleep = params.sleep_after_s;
+            }
+            let h = rapier.bodies.insert(rb);
             let volume: f64 = o.pieces.iter().map(|p| p.volume()).sum();
             let density = if o.is_static || volume <= 0.0 { 0.0 } else { o.mass_kg / volume };
             let (member, filter) = if o.is_static {
@@ -883,6 +890,11 @@ impl PhysicsWorld {
     /// The rapier collider handles of an owner (for custom queries).
     pub fn owner_colliders(&self, owner: usize) -> Vec<ColliderHandle> {
         self.rapier.colliders.iter().filter(|(_, c)| c.user_data as usize == owner).map(|(h, _)| h).collect()
+    }
+
+    /// Number of dynamic objects not asleep.
+    pub fn awake_objects(&self) -> usize {
+        self.objects.iter().filter(|o| !o.is_static && !self.rapier.bodies[o.body].is_sleeping()).count()
     }
 
     /// Total mass of an object's body (kg).
