@@ -77,10 +77,12 @@ struct Diff {
 }
 
 impl Diff {
-    /// Label mismatches off the band, and depth outliers off the band, each at most 1 in 5,000 pixels.
+    /// The criteria: labels identical off the silhouette band (up to 1 in 50,000 pixels, room for
+    /// a rasteriser that rounds a sub-pixel sliver differently), and depth within 0.5 mm everywhere off the
+    /// band where both see the same item.
     fn within_tolerance(&self) -> bool {
-        self.label_mismatch_outside_band * 5_000 <= self.pixels
-            && self.depth_outliers_outside_band * 5_000 <= self.pixels
+        self.label_mismatch_outside_band * 50_000 <= self.pixels
+            && self.max_depth_diff_outside_band_m <= 0.5e-3
     }
 }
 
@@ -145,11 +147,13 @@ fn views_of_the_default_scene_match_the_cpu_renderer() {
         eprintln!("{name}: {d:?}");
         assert!(cpu.num_hits() > 100_000, "{name}: the camera sees the scene");
         // Labels identical except on the silhouette band, depth within 0.5 mm off the band wherever both
-        // see the same item (f32 ray-plane depth on the GPU against f64 on the CPU), up to 1 in 5,000
-        // pixels where the visibility pass missed the covering triangle (see sim::gpu).
+        // see the same item (f32 ray-plane depth on the GPU against f64 on the CPU).
         assert!(d.within_tolerance(), "{name}: {d:?}");
+        assert_eq!(d.depth_outliers_outside_band, 0, "{name}: {d:?}");
         assert!(d.label_mismatch * 500 < d.pixels, "{name}: {d:?}");
-        assert!(d.max_rgb_diff_outside_band < 2e-3, "{name}: {d:?}");
+        // Shading within about one 8-bit level: on a shared edge the two renderers may pick neighbouring
+        // triangles of one surface (same depth, slightly different flat normals).
+        assert!(d.max_rgb_diff_outside_band < 5e-3, "{name}: {d:?}");
         if opts.normals {
             // Normals agree where both picked the same item away from edges (shared-edge ties may pick the
             // neighbouring triangle, so compare loosely).
@@ -188,9 +192,26 @@ fn kinect_captures_match_the_cpu_path() {
         }
     }
     assert!(
-        depth_off * 20_000 <= cf.depth_mm.len(),
-        "noise-free depth off by more than the mm rounding: {depth_off}"
+        depth_off * 50_000 <= cf.depth_mm.len(),
+        "noise-free depth off by more than the mm rounding at {depth_off} px off the silhouette band"
     );
+    let band_rgb = edge_band(&cv.rgb);
+    let label_off_band = (0..band.len())
+        .filter(|&i| {
+            let (u, v) = ((i % cv.ir.width as usize) as u32, (i / cv.ir.width as usize) as u32);
+            !band[i] && ct.labels_ir.get_pixel(u, v) != gt.labels_ir.get_pixel(u, v)
+        })
+        .count()
+        + (0..band_rgb.len())
+            .filter(|&i| {
+                let (u, v) = ((i % cv.rgb.width as usize) as u32, (i / cv.rgb.width as usize) as u32);
+                !band_rgb[i] && ct.labels_rgb.get_pixel(u, v) != gt.labels_rgb.get_pixel(u, v)
+            })
+            .count();
+    eprintln!(
+        "ideal capture: {depth_off} depth px (> 1 mm) and {label_off_band} label px differ off the band"
+    );
+    assert!(label_off_band * 50_000 <= 2 * band.len(), "{label_off_band} label px differ off the band");
     let label_diff = ct.labels_ir.pixels().zip(gt.labels_ir.pixels()).filter(|(a, b)| a != b).count();
     assert!(label_diff * 500 < ct.labels_ir.len(), "{label_diff}");
     let rgb_diff = cf.rgb.pixels().zip(gf.rgb.pixels()).filter(|(a, b)| a != b).count();
@@ -229,9 +250,11 @@ fn model_candidate_batch_matches_single_cpu_renders() {
     // Views on a sphere around the object, looking at its centre.
     let (lo, hi) = mesh.aabb().unwrap();
     let centre = nalgebra::center(&lo, &hi);
-    let poses: Vec<Isometry3<f64>> = (0..24)
+    // 96 views of 250x250: more than one submission's worth (the renderer splits at ~4 M pixels).
+    let n_views = 96;
+    let poses: Vec<Isometry3<f64>> = (0..n_views)
         .map(|i| {
-            let az = i as f64 * std::f64::consts::TAU / 24.0;
+            let az = i as f64 * std::f64::consts::TAU / n_views as f64;
             let el = 0.3 + 0.4 * ((i % 3) as f64);
             let eye = centre.coords + 0.9 * Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
             let z = (centre.coords - eye).normalize();
@@ -255,7 +278,8 @@ fn model_candidate_batch_matches_single_cpu_renders() {
             color: [1.0; 3],
             texture: None,
             is_robot: false,
-            backface_culling: false,
+            // As the CPU candidate renders do (the engine mesh is closed); the GPU draws both faces.
+            backface_culling: sim::render::is_closed(&mesh),
         }],
         ..Default::default()
     };
@@ -265,6 +289,7 @@ fn model_candidate_batch_matches_single_cpu_renders() {
         assert!(cpu.num_hits() > 2000);
         let d = compare(&cpu, g);
         assert!(d.within_tolerance(), "{d:?}");
+        assert_eq!(d.label_mismatch_outside_band, 0, "{d:?}");
         worst_mismatch = worst_mismatch.max(d.label_mismatch);
         worst_dz = worst_dz.max(d.max_depth_diff_outside_band_m);
     }

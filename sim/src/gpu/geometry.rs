@@ -1,6 +1,7 @@
 //! Scene geometry on the device: every item's mesh in its own frame, uploaded once and reused while the
 //! scene holds the same meshes (poses change per frame and go in a separate transform buffer).
 
+use std::collections::HashMap;
 use std::sync::Arc;
 
 use scenes::TriMesh;
@@ -32,7 +33,9 @@ pub(crate) struct Geometry {
     pub positions: wgpu::Buffer,
     /// Three global vertex indices per triangle.
     pub indices: wgpu::Buffer,
-    /// Item index of each triangle.
+    /// Per triangle: item index, then the triangles across its edges (v0v1, v1v2, v2v0) in the same item,
+    /// `u32::MAX` where there is none. The resolve pass walks these when a pixel's ray misses the triangle
+    /// rasterised at the pixel (a sliver thinner than a texel between it and the hit).
     pub tri_item: wgpu::Buffer,
     /// Item index of each triangle, on the host (for labels after readback).
     pub tri_item_host: Vec<u32>,
@@ -73,13 +76,54 @@ impl Geometry {
             }
             tri_item.extend(std::iter::repeat_n(i as u32, it.mesh.triangles.len()));
         }
+        let adjacency = adjacency(&positions, &indices, &tri_item);
+        let tri_info: Vec<[u32; 4]> =
+            tri_item.iter().zip(&adjacency).map(|(&item, n)| [item, n[0], n[1], n[2]]).collect();
         Geometry {
             keys: scene.items.iter().map(|it| key_of(&it.mesh)).collect(),
             positions: storage(device, "positions", bytemuck::cast_slice(&positions)),
             indices: storage(device, "indices", bytemuck::cast_slice(&indices)),
-            tri_item: storage(device, "tri_item", bytemuck::cast_slice(&tri_item)),
+            tri_item: storage(device, "tri_info", bytemuck::cast_slice(&tri_info)),
             num_triangles: tri_item.len() as u32,
             tri_item_host: tri_item,
         }
     }
+}
+
+/// Edge neighbours of every triangle: for edge k (vertices k, k + 1 mod 3) another triangle of the same item
+/// with an edge between the same two positions (compared as f32 bit patterns, so split vertices still join),
+/// or `u32::MAX`. On non-manifold edges one of the others is taken.
+fn adjacency(positions: &[[f32; 4]], indices: &[u32], tri_item: &[u32]) -> Vec<[u32; 3]> {
+    type Key = (u32, [u32; 3], [u32; 3]);
+    let bits = |v: u32| {
+        let p = positions[v as usize];
+        [p[0].to_bits(), p[1].to_bits(), p[2].to_bits()]
+    };
+    let key = |t: usize, k: usize| -> Key {
+        let (a, b) = (bits(indices[3 * t + k]), bits(indices[3 * t + (k + 1) % 3]));
+        (tri_item[t], a.min(b), a.max(b))
+    };
+    let mut edges: HashMap<Key, [u32; 2]> = HashMap::with_capacity(indices.len());
+    for t in 0..tri_item.len() {
+        for k in 0..3 {
+            let e = edges.entry(key(t, k)).or_insert([u32::MAX; 2]);
+            if e[0] == u32::MAX {
+                e[0] = t as u32;
+            } else if e[1] == u32::MAX {
+                e[1] = t as u32;
+            }
+        }
+    }
+    (0..tri_item.len())
+        .map(|t| {
+            std::array::from_fn(|k| {
+                let e = edges[&key(t, k)];
+                if e[0] == t as u32 {
+                    e[1]
+                } else {
+                    e[0]
+                }
+            })
+        })
+        .collect()
 }

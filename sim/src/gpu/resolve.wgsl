@@ -38,7 +38,7 @@ struct Resolve {
 
 @group(0) @binding(0) var<storage, read> positions: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read> indices: array<u32>;
-@group(0) @binding(2) var<storage, read> tri_item: array<u32>;
+@group(0) @binding(2) var<storage, read> tri_info: array<vec4<u32>>;
 @group(0) @binding(3) var<storage, read> transforms: array<mat4x4<f32>>;
 @group(0) @binding(4) var<uniform> P: Resolve;
 @group(0) @binding(5) var vis: texture_2d<u32>;
@@ -62,7 +62,7 @@ fn consider(b: ptr<function, Best>, id: u32, r: vec3<f32>) {
         return;
     }
     (*b).last = id;
-    let t = transforms[P.transform_base + tri_item[id]];
+    let t = transforms[P.transform_base + tri_info[id].x];
     let p0 = cam_vertex(indices[3u * id], t);
     let p1 = cam_vertex(indices[3u * id + 1u], t);
     let p2 = cam_vertex(indices[3u * id + 2u], t);
@@ -87,6 +87,47 @@ fn consider(b: ptr<function, Best>, id: u32, r: vec3<f32>) {
         (*b).id = id;
         (*b).z = z;
         (*b).n = n * (-sign(d) / length(n));
+    }
+}
+
+// Triangles a walk visits at most (see `walk`).
+const WALK_STEPS: u32 = 6u;
+
+// Walks the surface from triangle `start` (the one rasterised at the pixel) towards the ray: while the ray
+// passes outside the current triangle, steps across the edge it is furthest outside of (never straight
+// back), and considers the first triangle whose edges enclose the ray. This finds slivers thinner than a
+// texel, which cover no texel centre and so are in none of the gathered texels, between the rasterised
+// triangle and the ray.
+fn walk(b: ptr<function, Best>, start: u32, r: vec3<f32>) {
+    var id = start;
+    var prev = NONE;
+    for (var step = 0u; step < WALK_STEPS; step = step + 1u) {
+        if (id == NONE) {
+            return;
+        }
+        let info = tri_info[id];
+        let t = transforms[P.transform_base + info.x];
+        let p0 = cam_vertex(indices[3u * id], t);
+        let p1 = cam_vertex(indices[3u * id + 1u], t);
+        let p2 = cam_vertex(indices[3u * id + 2u], t);
+        let e = vec3<f32>(dot(r, cross(p0, p1)), dot(r, cross(p1, p2)), dot(r, cross(p2, p0)));
+        // Orientation of the triangle seen along the ray (e.x + e.y + e.z = r · n).
+        let es = e * sign(e.x + e.y + e.z);
+        if (es.x >= 0.0 && es.y >= 0.0 && es.z >= 0.0) {
+            consider(b, id, r);
+            return;
+        }
+        var next = NONE;
+        var worst = 0.0;
+        for (var k = 0u; k < 3u; k = k + 1u) {
+            let nb = info[k + 1u];
+            if (es[k] < worst && nb != prev) {
+                worst = es[k];
+                next = nb;
+            }
+        }
+        prev = id;
+        id = next;
     }
 }
 
@@ -128,6 +169,19 @@ fn cs_main(@builtin(global_invocation_id) g: vec3<u32>) {
             }
         }
     }
+    // ... and the surface next to the triangles rasterised at the pixel, for slivers no texel caught.
+    let c = textureLoad(vis, vec2<i32>(ti, tj), 0).x;
+    if (c != NONE && c != b.id) {
+        walk(&b, c, r);
+    }
+    if (P.use_ideal != 0u) {
+        let iu = i32(floor((P.fx * xn.x + P.cx - P.ou_ideal) * P.scale + 0.5));
+        let iv = i32(floor((P.fy * xn.y + P.cy - P.ov_ideal) * P.scale + 0.5));
+        let ci = textureLoad(vis_ideal, vec2<i32>(iu, iv), 0).x;
+        if (ci != NONE && ci != b.id && ci != c) {
+            walk(&b, ci, r);
+        }
+    }
     var best = b.id;
     var best_z = b.z;
     var best_n = b.n;
@@ -136,9 +190,8 @@ fn cs_main(@builtin(global_invocation_id) g: vec3<u32>) {
     // lies in front of that texel's triangle (it was missed: a sub-pixel triangle whose texel went to a
     // neighbour, or the sample sits on a shared edge), trust the texel, with depth from its plane along the
     // ray. Large triangles are not trusted this way: their straight edges bend under distortion.
-    let c = textureLoad(vis, vec2<i32>(ti, tj), 0).x;
     if (c != NONE && c != best) {
-        let t = transforms[P.transform_base + tri_item[c]];
+        let t = transforms[P.transform_base + tri_info[c].x];
         let p0 = cam_vertex(indices[3u * c], t);
         let p1 = cam_vertex(indices[3u * c + 1u], t);
         let p2 = cam_vertex(indices[3u * c + 2u], t);

@@ -50,7 +50,7 @@ fn distort(x: vec2<f32>) -> vec2<f32> {
 
 @group(0) @binding(0) var<storage, read> positions: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read> indices: array<u32>;
-@group(0) @binding(2) var<storage, read> tri_item: array<u32>;
+@group(0) @binding(2) var<storage, read> tri_info: array<vec4<u32>>;
 @group(0) @binding(3) var<storage, read> transforms: array<mat4x4<f32>>;
 @group(0) @binding(4) var<uniform> view: View;
 
@@ -63,7 +63,7 @@ struct VsOut {
 fn vs_main(@builtin(vertex_index) vi: u32) -> VsOut {
     let tri = vi / 3u;
     let p_item = positions[indices[vi]].xyz;
-    let t = transforms[view.transform_base + tri_item[tri]];
+    let t = transforms[view.transform_base + tri_info[tri].x];
     let p = (t * vec4<f32>(p_item, 1.0)).xyz;
     // Depth maps near..far to 0..1, so the hardware clips exactly at z = near and z = far.
     let zc = view.far_m / (view.far_m - view.near_m) * (p.z - view.near_m);
