@@ -12,7 +12,7 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Isometry3;
-use perception::fusion::io::map_to_cloud;
+use perception::fusion::io::{map_to_cloud, REGISTRATION_MIN_CONFIDENCE};
 use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
 use perception::registration::{pose_error, PoseError};
 use perception::segmentation::CnnSegmenter;
@@ -392,7 +392,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         })?;
         surfels = report.surfels;
         // Young maps have few confident surfels: ramp the confidence gate up to ElasticFusion's threshold.
-        let min_conf = (fusion.frames() as f32 * 0.5).clamp(1.0, fusion_params.confidence_threshold);
+        let min_conf = REGISTRATION_MIN_CONFIDENCE;
         let camera_origin = report.t_world_camera * nalgebra::Point3::origin();
         let map_cloud = map_to_cloud(fusion.map(), min_conf, None, camera_origin);
         for (k, est) in perceiver.fused(&map_cloud, &previous_dsr).iter().enumerate() {

@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::Context;
 use image::GrayImage;
 use nalgebra::{Isometry3, Point3};
-use perception::fusion::io::map_to_cloud;
+use perception::fusion::io::{map_to_cloud, REGISTRATION_MIN_CONFIDENCE};
 use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
 use perception::segmentation::{Backend, CnnSegmenter};
 use robots::sensor::{Frame, FrameTruth};
@@ -142,7 +142,7 @@ impl Sweep {
 
         let t = Instant::now();
         // Young maps have few confident surfels: ramp the confidence gate up to the threshold.
-        let min_conf = (self.fusion.frames() as f32 * 0.5).clamp(1.0, self.params.confidence_threshold);
+        let min_conf = REGISTRATION_MIN_CONFIDENCE;
         let map_cloud =
             map_to_cloud(self.fusion.map(), min_conf, None, report.t_world_camera * Point3::origin());
         let fused = perceiver.fused(&map_cloud, &self.previous_fused);

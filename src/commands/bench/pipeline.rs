@@ -13,7 +13,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use nalgebra::Isometry3;
-use perception::fusion::io::map_to_cloud;
+use perception::fusion::io::{map_to_cloud, REGISTRATION_MIN_CONFIDENCE};
 use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
 use perception::segmentation::CnnSegmenter;
 use scenes::Scene;
@@ -177,7 +177,7 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         })?;
         let fuse = ms_since(t0);
         let t0 = Instant::now();
-        let min_conf = (fusion.frames() as f32 * 0.5).clamp(1.0, fusion_params.confidence_threshold);
+        let min_conf = REGISTRATION_MIN_CONFIDENCE;
         let origin = report.t_world_camera * nalgebra::Point3::origin();
         let map_cloud = map_to_cloud(fusion.map(), min_conf, None, origin);
         let extract = ms_since(t0);

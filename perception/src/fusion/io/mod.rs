@@ -7,7 +7,9 @@ mod seven_scenes;
 mod sim_dir;
 mod tum;
 
-pub use ply::{map_to_cloud, write_crops, write_surfels_ply, write_surfels_ply_file};
+pub use ply::{
+    map_to_cloud, write_crops, write_surfels_ply, write_surfels_ply_file, REGISTRATION_MIN_CONFIDENCE,
+};
 pub use seven_scenes::SevenScenesSequence;
 pub use sim_dir::{head_prior, RigChoice, SimSequence};
 pub use tum::{read_tum_trajectory, TrajectoryWriter, TumSequence};

@@ -57,6 +57,14 @@ pub fn write_surfels_ply_file(
     write_surfels_ply(surfels, min_confidence, std::io::BufWriter::new(file)).map_err(FusionError::io(path))
 }
 
+/// Confidence a surfel needs to enter the cloud that registration runs on: about one full-weight observation.
+///
+/// Not ElasticFusion's stability threshold: an object seen in only a few frames of a head sweep, near the
+/// image edge where the radial weight is small, never becomes "stable", and with the stability threshold its
+/// crop shrinks to a few dozen points (the demo's funnel: 5348 surfels, 136 stable). Measured on the demo
+/// (`dsr demo --calibration oracle`, seed 0): funnel SegICP-DSR 20% → 96.7% success, oil bottle 76.7% → 93.3%.
+pub const REGISTRATION_MIN_CONFIDENCE: f32 = 1.0;
+
 /// The map's surfels with confidence ≥ `min_confidence` (and, with `label`, only that label) as a world-frame
 /// [`PointCloud`] with normals and labels, seen from `origin` with +z up.
 pub fn map_to_cloud(
