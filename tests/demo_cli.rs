@@ -53,12 +53,33 @@ fn demo_with_cnn_labels_finds_the_engine_and_grasps_the_cap_in_physics() {
     assert!(single["success_percent"].as_f64().unwrap() >= 80.0, "{single}");
     assert!(single["translation_mm_mean"].as_f64().unwrap() < 5.0, "{single}");
     let trials = s["trials"].as_array().unwrap();
-    assert_eq!(trials.len(), 2, "one physical grasp per method: {s}");
+    let sources: Vec<&str> = trials.iter().map(|t| t["pose_source"].as_str().unwrap()).collect();
+    assert_eq!(
+        sources,
+        ["SegICP", "SegICP-DSR", "truth (oracle)"],
+        "one grasp per method + the ceiling: {s}"
+    );
     for t in trials {
         assert_eq!(t["planned"], true, "{t}");
         assert_eq!(t["success"], true, "{t}");
         assert!(t["lift_mm"].as_f64().unwrap() >= 30.0, "{t}");
     }
+    // The funnel insertion from the same three engine poses; the true pose's is the ceiling and must go in.
+    let insertions = s["insertions"].as_array().unwrap();
+    assert_eq!(insertions.len(), 3, "{s}");
+    let oracle = &insertions[2];
+    assert_eq!(oracle["pose_source"], "truth (oracle)");
+    assert_eq!(oracle["success"], true, "{oracle}");
+    assert!(oracle["tip_depth_mm"].as_f64().unwrap() >= 21.0, "{oracle}");
+    for t in insertions {
+        assert_eq!(t["planned"], true, "{t}");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for section in ["Fused labelled map", "Funnel insertion in physics", "Cap grasp in physics", "Timing"] {
+        assert!(html.contains(section), "report lacks {section}");
+    }
+    assert!(s["dsr_loop_hz"].as_f64().unwrap() > 0.0, "{s}");
+    assert!(s["surfels"].as_u64().unwrap() > 1000, "{s}");
 }
 
 #[test]
@@ -76,6 +97,9 @@ fn demo_estimates_the_engine_with_both_methods_and_writes_the_report() {
     assert!(fused["last_translation_mm"].as_f64().unwrap() < 3.0, "{fused}");
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("data:image/png;base64,") && html.contains("<svg"));
+    // Frames 0, 3 and 5 are shown, each with RGB, depth and the true labels, plus two map views.
+    assert_eq!(html.matches("data:image/png;base64,").count(), 3 * 3 + 2, "frames and map pictures");
+    assert!(s["trials"].as_array().unwrap().is_empty() && s["insertions"].as_array().unwrap().is_empty());
     let lines = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
     assert_eq!(lines.lines().count(), 6 * 3 * 2, "frames x objects x methods");
 }

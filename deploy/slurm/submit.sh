@@ -5,7 +5,8 @@
 #   N=10 OUT=/shared/exp1 DSR=$PWD/target/release/dsr bash deploy/slurm/submit.sh
 #
 # Results: $OUT/merged/{results.jsonl,manifest.json,report.html,plots/}. A failed task can be rerun alone
-# (sbatch --array=<I> ...) and the merge resubmitted; `dsr merge` reports a missing or duplicated shard.
+# (sbatch --array=<I> ...) and the merge resubmitted; `dsr merge` reports a missing or duplicated shard. To look
+# at what finished meanwhile: `dsr merge --allow-missing $OUT/partial $OUT/shard-*` (the report says PARTIAL).
 set -euo pipefail
 : "${N:?set N, the number of shards}"
 : "${OUT:?set OUT, a directory on a shared file system}"

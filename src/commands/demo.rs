@@ -11,14 +11,13 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use nalgebra::Isometry3;
-use perception::fusion::io::{map_to_cloud, REGISTRATION_MIN_CONFIDENCE};
-use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
+use nalgebra::{Isometry3, Point3, Vector3};
+use perception::cloud::PointCloud;
 use perception::registration::{pose_error, PoseError};
 use perception::segmentation::CnnSegmenter;
 use robots::kinect_device::DEFAULT_DEVICE_SEED;
 use robots::sensor::{Frame, FrameTruth, PoseRecord};
-use scenes::Scene;
+use scenes::{ObjectClass, Scene};
 use serde::Serialize;
 
 use crate::pipeline::calibration::{
@@ -27,7 +26,8 @@ use crate::pipeline::calibration::{
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CalibrationSource, LabelSource, Method, ObjectEstimate, Perceiver};
 use crate::pipeline::records::{mean_std, write_jsonl, PoseRecordLine};
-use crate::pipeline::trial::{cap_grasp_trial, CapGraspTrial};
+use crate::pipeline::sweep::{sweep_fusion_params, StageTimes, Sweep};
+use crate::pipeline::trial::{cap_grasp_trial, funnel_insertion_trial, CapGraspTrial, FunnelInsertionTrial};
 use crate::report::charts::histogram_svg;
 use crate::report::HtmlReport;
 
@@ -73,7 +73,7 @@ pub struct DemoArgs {
     /// Output directory (report.html, results.jsonl).
     #[arg(long, default_value = "out/demo")]
     pub out: PathBuf,
-    /// Skip the physical cap-grasp trials.
+    /// Skip the physical trials (cap grasps and funnel insertions).
     #[arg(long)]
     pub no_trials: bool,
     /// Print one JSON object instead of the table.
@@ -147,8 +147,18 @@ pub struct DemoSummary {
     pub calibration_used: CalibrationUsed,
     /// Per object and method.
     pub rows: Vec<SummaryRow>,
-    /// Physical cap grasps planned from each method's final engine estimate.
+    /// Physical cap grasps planned from each method's final engine estimate, then from the true pose (the
+    /// oracle ceiling, `truth (oracle)`).
     pub trials: Vec<CapGraspTrial>,
+    /// Physical funnel insertions (cap out, funnel in the hand) planned from the same three engine poses.
+    pub insertions: Vec<FunnelInsertionTrial>,
+    /// Mean stage times per frame, ms.
+    pub stage_ms: StageTimes,
+    /// Frame rate of the SegICP-DSR perception loop in this run (segment + fuse + map registration, mean per
+    /// frame; rendering excluded: it is the simulator's cost), Hz. The paper's bar is 10 Hz.
+    pub dsr_loop_hz: f64,
+    /// Surfels in the final map.
+    pub surfels: usize,
     /// Report path.
     pub report: PathBuf,
     /// Total wall time, s.
@@ -202,7 +212,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         }
         for t in &summary.trials {
             println!(
-                "cap grasp from {:<11} {:<8} lift {:>6.1} mm  {}  ({:.1} s simulated, {:.1} s wall)",
+                "cap grasp from {:<15} {:<8} lift {:>6.1} mm  {}  ({:.1} s simulated, {:.1} s wall)",
                 t.pose_source,
                 if t.success { "SUCCESS" } else { "FAIL" },
                 t.lift_mm,
@@ -211,6 +221,25 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
                 t.wall_s
             );
         }
+        for t in &summary.insertions {
+            println!(
+                "funnel insertion from {:<15} {:<8} tip {:>5.1} mm deep, {:>4.1} mm off axis  {}  ({:.1} s simulated, \
+                 {:.1} s wall)",
+                t.pose_source,
+                if t.success { "SUCCESS" } else { "FAIL" },
+                t.tip_depth_mm,
+                t.tip_radial_mm,
+                t.failure.as_deref().unwrap_or(""),
+                t.sim_s,
+                t.wall_s
+            );
+        }
+        let st = &summary.stage_ms;
+        println!(
+            "per frame (ms): render {:.0}, segment {:.0}, SegICP {:.0}, fuse {:.0}, SegICP-DSR {:.0}; SegICP-DSR \
+             perception loop {:.1} Hz (bar 10 Hz); {} surfels",
+            st.render_ms, st.segment_ms, st.single_ms, st.fuse_ms, st.fused_ms, summary.dsr_loop_hz, summary.surfels
+        );
         println!("report: {}  ({:.1} s)", summary.report.display(), summary.wall_s);
     }
     Ok(())
@@ -281,15 +310,13 @@ fn depth_preview(frame: &Frame) -> image::DynamicImage {
 
 /// RGB with the label image blended over it (one colour per class).
 fn label_overlay(frame: &Frame, labels: &image::GrayImage) -> image::DynamicImage {
-    const COLORS: [[u8; 3]; 6] =
-        [[0, 0, 0], [230, 60, 40], [40, 200, 60], [50, 90, 230], [240, 200, 30], [200, 60, 200]];
     let img = image::RgbImage::from_fn(frame.rgb.width(), frame.rgb.height(), |u, v| {
         let p = frame.rgb.get_pixel(u, v).0;
         let l = labels.get_pixel(u, v)[0] as usize;
-        if l == 0 || l >= COLORS.len() {
+        if l == 0 || l >= LABEL_COLORS.len() {
             image::Rgb(p)
         } else {
-            let c = COLORS[l];
+            let c = LABEL_COLORS[l];
             image::Rgb([0, 1, 2].map(|k| ((p[k] as u16 + c[k] as u16) / 2) as u8))
         }
     });
@@ -341,99 +368,72 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} frames {elapsed} eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
+    // The same loop as the experiments (`pipeline::sweep`): capture, label, SegICP on the frame, fuse (head
+    // kinematics as the tracking prior), SegICP-DSR on the map fused so far.
+    let fusion_params = sweep_fusion_params();
+    let mut sweep = Sweep::new(&perceiver, fusion_params.clone())?;
     let mut records = Vec::new();
-    let mut previous: Vec<Option<Isometry3<f64>>> = vec![None; perceiver.models.len()];
-    let mut previous_dsr: Vec<Option<Isometry3<f64>>> = vec![None; perceiver.models.len()];
-    // The head kinematics give each frame's camera pose prior; tracking refines it against the map.
-    // A 30-frame sweep sees each object in fewer frames than a 30 Hz stream would, so a surfel counts as
-    // stable after about 4 observations instead of ElasticFusion's 10.
-    let fusion_params =
-        FusionParams { init: InitMode::PriorMotion, confidence_threshold: 4.0, ..FusionParams::default() };
-    let mut fusion = Fusion::new(&SensorSetup::kinect(&perceiver.rig), fusion_params.clone())?;
-    let mut surfels = 0usize;
-    let mut first_frame: Option<(Frame, FrameTruth, Option<image::GrayImage>)> = None;
+    let mut times: Vec<StageTimes> = Vec::new();
+    let mut shown: Vec<(u64, Frame, FrameTruth, Option<image::GrayImage>)> = Vec::new();
+    let show = shown_frames(args.frames);
     for i in 0..args.frames {
         let (pan, tilt) = head[i % head.len()];
-        let (frame, truth) = session.capture(i as u64, pan, tilt);
-        // Labels from the CNN, or the simulator's label image (an oracle, reported as such in every record).
-        let cnn_labels = match cnn.as_mut() {
-            Some(seg) => Some(seg.segment_rgb(&frame.rgb).with_context(|| format!("segmenting frame {i}"))?),
-            None => None,
-        };
-        let labels = cnn_labels.as_ref().unwrap_or(&truth.labels_rgb);
-        let estimates = perceiver.single_frame(&frame, labels, &previous)?;
-        for (k, est) in estimates.iter().enumerate() {
-            previous[k] = est.t_world_object.as_ref().ok().copied();
-            let t_true = truth_pose(&truth, &est.object);
-            records.push(record(
-                args,
-                &scene.name,
-                i as u64,
-                Method::SegIcp,
-                &perceiver,
-                est,
-                t_true.as_ref(),
-            ));
+        let f = sweep.step(&mut session, &perceiver, cnn.as_mut(), i as u64, pan, tilt)?;
+        for (method, estimates) in [(Method::SegIcp, &f.single), (Method::SegIcpDsr, &f.fused)] {
+            for est in estimates {
+                let t_true = truth_pose(&f.truth, &est.object);
+                records.push(record(args, &scene.name, i as u64, method, &perceiver, est, t_true.as_ref()));
+            }
         }
-
-        // SegICP-DSR: fuse the frame, then register on the map fused so far.
-        let t_world_ir_prior = perceiver.t_world_ir(&frame.joints)?;
-        if i == 0 {
-            fusion.set_initial_pose(t_world_ir_prior);
-        }
-        let report = fusion.process(&FrameInput {
-            index: frame.index,
-            time_s: frame.time_s,
-            depth: &frame.depth_mm,
-            depth_scale_m: 0.001,
-            rgb: Some(&frame.rgb),
-            labels: Some(labels),
-            t_world_prior: Some(t_world_ir_prior),
-        })?;
-        surfels = report.surfels;
-        // Young maps have few confident surfels: ramp the confidence gate up to ElasticFusion's threshold.
-        let min_conf = REGISTRATION_MIN_CONFIDENCE;
-        let camera_origin = report.t_world_camera * nalgebra::Point3::origin();
-        let map_cloud = map_to_cloud(fusion.map(), min_conf, None, camera_origin);
-        for (k, est) in perceiver.fused(&map_cloud, &previous_dsr).iter().enumerate() {
-            previous_dsr[k] = est.t_world_object.as_ref().ok().copied();
-            let t_true = truth_pose(&truth, &est.object);
-            records.push(record(
-                args,
-                &scene.name,
-                i as u64,
-                Method::SegIcpDsr,
-                &perceiver,
-                est,
-                t_true.as_ref(),
-            ));
-        }
-        if first_frame.is_none() {
-            first_frame = Some((frame, truth, cnn_labels));
+        times.push(f.times);
+        if show.contains(&i) {
+            shown.push((i as u64, f.frame, f.truth, f.cnn_labels));
         }
         bar.inc(1);
     }
     bar.finish_and_clear();
+    let surfels = sweep.surfels();
+    let map_cloud = sweep.map_cloud();
+    let stage_ms = mean_times(&times);
+    let loop_ms = stage_ms.segment_ms + stage_ms.fuse_ms + stage_ms.fused_ms;
+    let dsr_loop_hz = if loop_ms > 0.0 { 1e3 / loop_ms } else { f64::NAN };
 
+    // The engine is the first tracked object; each method's last estimate drives the plans, then the true pose
+    // (the oracle ceiling: what planning and control achieve with perfect perception).
+    let engine_index = perceiver.models.iter().position(|m| m.class == ObjectClass::Engine);
+    let t_true_engine = session.inst.first_of_class(ObjectClass::Engine).map(|o| o.t_world_object);
+    let last = |v: &[Option<Isometry3<f64>>]| engine_index.and_then(|k| v[k]);
+    let sources: [(&str, Option<Isometry3<f64>>); 3] = [
+        (Method::SegIcp.name(), last(sweep.last_single())),
+        (Method::SegIcpDsr.name(), last(sweep.last_fused())),
+        (ORACLE_SOURCE, t_true_engine),
+    ];
     let mut trials = Vec::new();
+    let mut insertions = Vec::new();
+    let has_funnel = session.inst.first_of_class(ObjectClass::Funnel).is_some();
     if !args.no_trials {
-        for (method, estimates) in [(Method::SegIcp, &previous), (Method::SegIcpDsr, &previous_dsr)] {
-            // The engine is the first tracked object; its last estimate drives the plan.
-            match estimates.first().copied().flatten() {
-                Some(t_world_engine) => {
-                    tracing::info!(method = method.name(), "cap grasp trial in physics");
-                    trials.push(cap_grasp_trial(&session.inst, &t_world_engine, method.name())?);
-                }
-                None => trials.push(CapGraspTrial {
-                    pose_source: method.name().into(),
+        for (source, pose) in &sources {
+            let Some(t_world_engine) = pose else {
+                trials.push(CapGraspTrial {
+                    pose_source: source.to_string(),
                     planned: false,
                     success: false,
                     failure: Some("no engine estimate".into()),
                     lift_mm: 0.0,
                     sim_s: 0.0,
                     wall_s: 0.0,
-                }),
+                });
+                continue;
+            };
+            tracing::info!(source, "cap grasp trial in physics");
+            trials.push(cap_grasp_trial(&session.inst, t_world_engine, source)?);
+            if has_funnel {
+                tracing::info!(source, "funnel insertion trial in physics");
+                insertions.push(funnel_insertion_trial(&session.inst, t_world_engine, source)?);
             }
+        }
+        if !has_funnel {
+            tracing::warn!(scene = %scene.name, "the scene has no funnel: no insertion trials");
         }
     }
     let rows = summarize(&records);
@@ -441,11 +441,19 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
     write_jsonl(&args.out.join("results.jsonl"), &records)?;
     let mut report = HtmlReport::new(&format!("SegICP-DSR demo: {} (seed {})", scene.name, args.seed));
     report.paragraph(&format!(
-        "{} frames of a head sweep; labels: {:?}; calibration: {} (device seed {}{}). Errors are against the \
-         simulator's truth (symmetry-aware for the funnel and the oil bottle).",
+        "{} frames of a head sweep; labels: {}; calibration: {} (device seed {}{}). Rendering and sensor noise are \
+         simulated; fusion, registration, planning and control are real; trials run in rapier on the true scene. \
+         Errors are against the simulator's truth (symmetry-aware for the funnel and the oil bottle).",
         args.frames,
-        perceiver.labels,
-        perceiver.calibration.name(),
+        match perceiver.labels {
+            LabelSource::Cnn => "the CNN (real)",
+            LabelSource::Oracle => "ORACLE (the simulator's label images)",
+        },
+        match perceiver.calibration {
+            CalibrationSource::Calibrated => "calibrated (real)",
+            CalibrationSource::Nominal => "nominal (uncalibrated)",
+            CalibrationSource::Oracle => "ORACLE (the true device)",
+        },
         args.device_seed,
         match (&calibration_used.path, calibration_used.status) {
             (Some(p), Some(st)) => format!(", file {} ({st:?})", p.display()),
@@ -457,17 +465,43 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         fusion_params.mode.name(),
         surfels
     ));
-    if let Some((frame, truth, cnn_labels)) = &first_frame {
-        report.heading("Frame 0");
+    report.heading("Frames");
+    for (index, frame, truth, cnn_labels) in &shown {
         report.begin_row();
-        report.png(&png_bytes(&image::DynamicImage::ImageRgb8(frame.rgb.clone()))?, "RGB camera");
-        report.png(&png_bytes(&depth_preview(frame))?, "depth (IR camera), black = invalid");
-        report.png(&png_bytes(&label_overlay(frame, &truth.labels_rgb))?, "true labels (simulator)");
+        report.png(
+            &png_bytes(&image::DynamicImage::ImageRgb8(frame.rgb.clone()))?,
+            &format!("frame {index}: RGB"),
+        );
+        report
+            .png(&png_bytes(&depth_preview(frame))?, &format!("frame {index}: depth (IR), black = invalid"));
+        report.png(
+            &png_bytes(&label_overlay(frame, &truth.labels_rgb))?,
+            &format!("frame {index}: true labels"),
+        );
         if let Some(predicted) = cnn_labels {
-            report.png(&png_bytes(&label_overlay(frame, predicted))?, "CNN labels (used)");
+            report.png(
+                &png_bytes(&label_overlay(frame, predicted))?,
+                &format!("frame {index}: CNN labels (used)"),
+            );
         }
         report.end_row();
     }
+    report.heading("Fused labelled map");
+    let marks = map_marks(&perceiver, sweep.last_fused(), &session.inst);
+    report.begin_row();
+    for view in [CloudView::Top, CloudView::Front] {
+        let img = cloud_picture(&map_cloud, view, &marks);
+        report.png(
+            &png_bytes(&image::DynamicImage::ImageRgb8(img))?,
+            &format!("{} view of the {} confident surfels", view.name(), map_cloud.points.len()),
+        );
+    }
+    report.end_row();
+    report.paragraph(
+        "Surfel colours are the fused labels: engine red, funnel green, oil bottle blue, cap yellow, robot magenta, \
+         background grey (shaded by the surfel normal). Black +: true object origins; white ○: the SegICP-DSR \
+         estimates after the last frame.",
+    );
     report.heading("Pose errors");
     let table: Vec<Vec<String>> = rows
         .iter()
@@ -479,33 +513,127 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
                 format!("{:.1}%", r.success_percent),
                 format!("{:.2} ({:.2})", r.translation_mm_mean, r.translation_mm_std),
                 format!("{:.2} ({:.2})", r.rotation_deg_mean, r.rotation_deg_std),
+                format!("{:.2} / {:.2}", r.last_translation_mm, r.last_rotation_deg),
                 format!("{:.1}", r.ms_mean),
             ]
         })
         .collect();
-    report.table(&["object", "method", "frames", "success", "trans mm (σ)", "rot ° (σ)", "ms"], &table);
+    report.table(
+        &["object", "method", "frames", "success", "trans mm (σ)", "rot ° (σ)", "last frame mm / °", "ms"],
+        &table,
+    );
+    report.paragraph("Success: < 50 mm and < 15°; means and σ over successes.");
     let by_method = |m: Method| -> Vec<f64> {
         records.iter().filter(|r| r.method == m).filter_map(|r| r.error.map(|e| e.translation_mm)).collect()
     };
     let (a, b) = (by_method(Method::SegIcp), by_method(Method::SegIcpDsr));
     let svg = histogram_svg("translation error", "mm", &[("SegICP", &a), ("SegICP-DSR", &b)], 20)?;
     report.svg(&svg, "translation error over all frames and objects");
-    if !trials.is_empty() {
-        report.heading("Cap grasp in physics (rapier), planned from each method's last engine estimate");
+    if !args.no_trials {
+        let engine_error = |pose: &Option<Isometry3<f64>>| -> String {
+            match (pose, &t_true_engine) {
+                (Some(e), Some(t)) => {
+                    let err = pose_error(e, t, &perception::registration::Symmetry::None);
+                    format!("{:.2} / {:.2}", err.translation_mm, err.rotation_deg)
+                }
+                _ => "–".into(),
+            }
+        };
+        let errors: BTreeMap<&str, String> = sources.iter().map(|(s, p)| (*s, engine_error(p))).collect();
+        let err_of = |s: &str| errors.get(s).cloned().unwrap_or_default();
+        report.heading("Cap grasp in physics (rapier), planned from each engine pose");
         let rows: Vec<Vec<String>> = trials
             .iter()
             .map(|t| {
                 vec![
                     t.pose_source.clone(),
+                    err_of(&t.pose_source),
                     if t.success { "success".into() } else { "failure".into() },
                     t.failure.clone().unwrap_or_default(),
                     format!("{:.1}", t.lift_mm),
                     format!("{:.1}", t.sim_s),
+                    format!("{:.1}", t.wall_s),
                 ]
             })
             .collect();
-        report.table(&["plan from", "outcome", "failure mode", "cap lift mm", "simulated s"], &rows);
+        report.table(
+            &[
+                "plan from",
+                "engine error mm / °",
+                "outcome",
+                "failure mode",
+                "cap lift mm",
+                "simulated s",
+                "wall s",
+            ],
+            &rows,
+        );
+        if !insertions.is_empty() {
+            report.heading("Funnel insertion in physics (rapier; cap out, funnel in the hand)");
+            let rows: Vec<Vec<String>> = insertions
+                .iter()
+                .map(|t| {
+                    vec![
+                        t.pose_source.clone(),
+                        err_of(&t.pose_source),
+                        if t.success { "success".into() } else { "failure".into() },
+                        t.failure.clone().unwrap_or_default(),
+                        format!("{:.1}", t.tip_depth_mm),
+                        format!("{:.2}", t.tip_radial_mm),
+                        format!("{:.2}", t.engine_shift_mm),
+                        format!("{:.1}", t.peak_funnel_engine_force_n),
+                        format!("{:.1}", t.sim_s),
+                        format!("{:.1}", t.wall_s),
+                    ]
+                })
+                .collect();
+            report.table(
+                &[
+                    "plan from",
+                    "engine error mm / °",
+                    "outcome",
+                    "failure mode",
+                    "tip depth mm",
+                    "tip off axis mm",
+                    "engine moved mm",
+                    "peak funnel–engine N",
+                    "simulated s",
+                    "wall s",
+                ],
+                &rows,
+            );
+            report.paragraph(
+                "Success: the funnel tip at least 21 mm below the port rim and inside the bore, the engine moved \
+                 < 2 mm and < 1°. The true-pose row is the oracle ceiling.",
+            );
+        }
     }
+    report.heading("Timing");
+    report.table(
+        &[
+            "render",
+            "segment",
+            "SegICP (all objects)",
+            "fuse",
+            "SegICP-DSR (all objects)",
+            "SegICP-DSR loop Hz",
+        ],
+        &[vec![
+            format!("{:.0}", stage_ms.render_ms),
+            format!("{:.0}", stage_ms.segment_ms),
+            format!("{:.0}", stage_ms.single_ms),
+            format!("{:.0}", stage_ms.fuse_ms),
+            format!("{:.0}", stage_ms.fused_ms),
+            format!("{dsr_loop_hz:.1}"),
+        ]],
+    );
+    report.paragraph(&format!(
+        "Mean ms per frame on this machine (shared; {} rayon threads). The SegICP-DSR loop is segment + fuse + \
+         registration on the map; rendering is the simulator's cost. The paper's bar is 10 Hz; `dsr bench \
+         pipeline` times each stage in isolation. Total wall time {:.1} s.",
+        rayon::current_num_threads(),
+        t_start.elapsed().as_secs_f64()
+    ));
     report.write(&report_path)?;
     Ok(DemoSummary {
         scene: scene.name.clone(),
@@ -517,9 +645,168 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         calibration_used,
         rows,
         trials,
+        insertions,
+        stage_ms,
+        dsr_loop_hz,
+        surfels,
         report: report_path,
         wall_s: t_start.elapsed().as_secs_f64(),
     })
+}
+
+/// The name of the true-pose (oracle) source in trial outputs.
+const ORACLE_SOURCE: &str = "truth (oracle)";
+
+/// Frames shown in the report: the first, the middle and the last.
+fn shown_frames(frames: usize) -> Vec<usize> {
+    let mut v = vec![0, frames / 2, frames.saturating_sub(1)];
+    v.dedup();
+    v
+}
+
+/// Mean of each stage over frames, ms.
+fn mean_times(times: &[StageTimes]) -> StageTimes {
+    let n = times.len().max(1) as f64;
+    let sum = |f: fn(&StageTimes) -> f64| times.iter().map(f).sum::<f64>() / n;
+    StageTimes {
+        render_ms: sum(|t| t.render_ms),
+        segment_ms: sum(|t| t.segment_ms),
+        single_ms: sum(|t| t.single_ms),
+        fuse_ms: sum(|t| t.fuse_ms),
+        fused_ms: sum(|t| t.fused_ms),
+    }
+}
+
+/// Label colours shared by the overlays and the map picture (index = label id; 0 background).
+const LABEL_COLORS: [[u8; 3]; 6] =
+    [[0, 0, 0], [230, 60, 40], [40, 200, 60], [50, 90, 230], [240, 200, 30], [200, 60, 200]];
+
+/// How the map picture looks at the world.
+#[derive(Clone, Copy, Debug)]
+enum CloudView {
+    /// From above, looking down −z; image right = −y, image up = +x (away from the robot).
+    Top,
+    /// From the robot's side, looking along +x; image right = −y, image up = +z.
+    Front,
+}
+
+impl CloudView {
+    fn name(self) -> &'static str {
+        match self {
+            CloudView::Top => "top",
+            CloudView::Front => "front",
+        }
+    }
+
+    /// (image right, image up, towards the viewer) for a world point.
+    fn project(self, p: &Point3<f64>) -> (f64, f64, f64) {
+        match self {
+            CloudView::Top => (-p.y, p.x, p.z),
+            CloudView::Front => (-p.y, p.z, -p.x),
+        }
+    }
+
+    /// Unit vector from the scene towards the viewer, world frame.
+    fn towards_viewer(self) -> Vector3<f64> {
+        match self {
+            CloudView::Top => Vector3::z(),
+            CloudView::Front => -Vector3::x(),
+        }
+    }
+}
+
+/// Marks drawn on the map picture: (world point, true origin?) for each tracked object.
+fn map_marks(
+    perceiver: &Perceiver,
+    fused: &[Option<Isometry3<f64>>],
+    inst: &scenes::SceneInstance,
+) -> Vec<(Point3<f64>, bool)> {
+    let mut marks = Vec::new();
+    for (k, model) in perceiver.models.iter().enumerate() {
+        if let Some(o) = inst.first_of_class(model.class) {
+            marks.push((o.t_world_object * Point3::origin(), true));
+        }
+        if let Some(Some(e)) = fused.get(k) {
+            marks.push((e * Point3::origin(), false));
+        }
+    }
+    marks
+}
+
+/// 5th and 95th percentiles of `v`, widened by a margin (a robust extent for the picture).
+fn extent(mut v: Vec<f64>) -> (f64, f64) {
+    if v.is_empty() {
+        return (-1.0, 1.0);
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let lo = v[v.len() * 5 / 100];
+    let hi = v[(v.len() * 95 / 100).min(v.len() - 1)];
+    let margin = 0.1 * (hi - lo).max(0.05);
+    (lo - margin, hi + margin)
+}
+
+/// An orthographic picture of the labelled map (z-buffered 2-px splats shaded by the normal) with `marks`.
+fn cloud_picture(cloud: &PointCloud, view: CloudView, marks: &[(Point3<f64>, bool)]) -> image::RgbImage {
+    const W: u32 = 560;
+    const H: u32 = 420;
+    let projected: Vec<(f64, f64, f64)> = cloud.points.iter().map(|p| view.project(p)).collect();
+    let (u0, u1) = extent(projected.iter().map(|p| p.0).collect());
+    let (v0, v1) = extent(projected.iter().map(|p| p.1).collect());
+    let scale = ((W as f64 - 1.0) / (u1 - u0)).min((H as f64 - 1.0) / (v1 - v0));
+    let (cu, cv) = ((u0 + u1) / 2.0, (v0 + v1) / 2.0);
+    let to_px = |u: f64, v: f64| -> (i64, i64) {
+        (
+            (W as f64 / 2.0 + (u - cu) * scale).round() as i64,
+            (H as f64 / 2.0 - (v - cv) * scale).round() as i64,
+        )
+    };
+    let mut img = image::RgbImage::from_pixel(W, H, image::Rgb([255, 255, 255]));
+    let mut depth = vec![f64::NEG_INFINITY; (W * H) as usize];
+    let towards = view.towards_viewer();
+    for (i, &(u, v, d)) in projected.iter().enumerate() {
+        let label = cloud.labels.as_ref().map_or(0, |l| l[i]) as usize;
+        let base =
+            if label == 0 || label >= LABEL_COLORS.len() { [150, 150, 150] } else { LABEL_COLORS[label] };
+        let shade = cloud.normals.as_ref().map_or(1.0, |n| 0.35 + 0.65 * n[i].dot(&towards).abs());
+        let colour = image::Rgb(base.map(|c| (c as f64 * shade) as u8));
+        let (x, y) = to_px(u, v);
+        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            let (px, py) = (x + dx, y + dy);
+            if px < 0 || py < 0 || px >= W as i64 || py >= H as i64 {
+                continue;
+            }
+            let k = (py as u32 * W + px as u32) as usize;
+            if d > depth[k] {
+                depth[k] = d;
+                img.put_pixel(px as u32, py as u32, colour);
+            }
+        }
+    }
+    let mut put = |x: i64, y: i64, c: [u8; 3]| {
+        if x >= 0 && y >= 0 && x < W as i64 && y < H as i64 {
+            img.put_pixel(x as u32, y as u32, image::Rgb(c));
+        }
+    };
+    for (p, is_truth) in marks {
+        let (u, v, _) = view.project(p);
+        let (x, y) = to_px(u, v);
+        if *is_truth {
+            for t in -7..=7 {
+                for w in -1..=1 {
+                    put(x + t, y + w, [0, 0, 0]);
+                    put(x + w, y + t, [0, 0, 0]);
+                }
+            }
+        } else {
+            for step in 0..72 {
+                let a = step as f64 * std::f64::consts::TAU / 72.0;
+                for (r, c) in [(9.0, [0, 0, 0]), (8.0, [255, 255, 255]), (7.0, [255, 255, 255])] {
+                    put(x + (r * a.cos()).round() as i64, y + (r * a.sin()).round() as i64, c);
+                }
+            }
+        }
+    }
+    img
 }
 
 /// Aggregates records per (object, method), in record order.

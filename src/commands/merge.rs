@@ -15,6 +15,10 @@ pub struct MergeArgs {
     /// The shard directories (every shard of one run, each once, any order).
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
+    /// Merge the shards given even if some of the run's shards are missing (e.g. failed array tasks); the
+    /// manifest and the report then say which shards are missing. Duplicates and mismatches stay errors.
+    #[arg(long)]
+    pub allow_missing: bool,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -22,7 +26,7 @@ pub struct MergeArgs {
 
 /// Runs `dsr merge`.
 pub fn run(args: &MergeArgs) -> anyhow::Result<()> {
-    let s = merge(&args.out, &args.dirs)?;
+    let s = merge(&args.out, &args.dirs, args.allow_missing)?;
     if args.json {
         println!("{}", serde_json::to_string(&s)?);
     } else {
@@ -34,6 +38,10 @@ pub fn run(args: &MergeArgs) -> anyhow::Result<()> {
             s.records,
             s.out.display()
         );
+        if !s.missing_shards.is_empty() {
+            let m: Vec<String> = s.missing_shards.iter().map(|i| i.to_string()).collect();
+            println!("PARTIAL: missing shard(s) {} (--allow-missing)", m.join(", "));
+        }
         print!("{}", s.summary);
     }
     Ok(())

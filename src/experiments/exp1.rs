@@ -599,7 +599,11 @@ const SCATTER_POINTS: usize = 2500;
 pub fn build_report(out: &Path, manifest: &Manifest, lines: &[String]) -> anyhow::Result<String> {
     let records = parse_lines(lines)?;
     let rows = summarize(&records);
-    let table = table_text(&rows);
+    let mut table = table_text(&rows);
+    if let Some(note) = manifest.coverage_note() {
+        table += &note;
+        table += "\n";
+    }
     let cfg: Option<Exp1Config> = serde_json::from_value(manifest.config.clone()).ok();
     let plots = out.join("plots");
     std::fs::create_dir_all(&plots).with_context(|| format!("creating {}", plots.display()))?;
@@ -618,7 +622,13 @@ pub fn build_report(out: &Path, manifest: &Manifest, lines: &[String]) -> anyhow
          Version {}, config fingerprint {}.",
         manifest.trials.len(),
         manifest.trials_total,
-        if manifest.shard.count > 1 { format!("shard {}", manifest.shard) } else { "all shards".into() },
+        if manifest.shard.count > 1 {
+            format!("shard {}", manifest.shard)
+        } else if !manifest.missing_shards.is_empty() {
+            "a PARTIAL merge".into()
+        } else {
+            "all shards".into()
+        },
         frames.len(),
         scored,
         cfg.as_ref().map_or(0, |c| c.min_visible_px),
@@ -634,6 +644,9 @@ pub fn build_report(out: &Path, manifest: &Manifest, lines: &[String]) -> anyhow
         manifest.version,
         manifest.fingerprint
     ));
+    if let Some(note) = manifest.coverage_note() {
+        report.paragraph(&note);
+    }
     if let Some(c) = &cfg {
         report.paragraph(&format!(
             "Configuration: seed {}, {} scenes × {} frames, scene set {}, device seed {}.",

@@ -119,6 +119,10 @@ pub struct Exp2Summary {
     pub shard: Shard,
     /// Placements in these lines.
     pub poses: usize,
+    /// What part of the experiment these lines cover (a shard, a full or a partial merge), when not a whole
+    /// unsharded run: [`Manifest::coverage_note`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coverage: Option<String>,
     /// Per method.
     pub spread: Vec<MethodSpread>,
     /// Per pose source.
@@ -446,6 +450,7 @@ pub fn summarize(manifest: &Manifest, lines: &[Line]) -> anyhow::Result<Exp2Summ
     };
     Ok(Exp2Summary {
         experiment: EXPERIMENT.into(),
+        coverage: manifest.coverage_note(),
         config,
         shard: manifest.shard,
         poses: trials.len(),
@@ -506,6 +511,10 @@ pub fn table(s: &Exp2Summary) -> String {
             f.join(", ")
         );
     }
+    if let Some(note) = &s.coverage {
+        t += note;
+        t += "\n";
+    }
     t
 }
 
@@ -525,6 +534,9 @@ fn write_report(out: &Path, s: &Exp2Summary, lines: &[Line]) -> anyhow::Result<S
         env!("CARGO_PKG_VERSION")
     ));
     r.paragraph(&stages_text(c.perception.labels, c.perception.calibration, "cap grasps"));
+    if let Some(note) = &s.coverage {
+        r.paragraph(note);
+    }
     r.heading("Cap grasps in physics");
     let rows: Vec<Vec<String>> = s
         .grasps

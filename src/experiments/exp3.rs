@@ -120,6 +120,10 @@ pub struct Exp3Summary {
     pub shard: Shard,
     /// Placements in these lines.
     pub poses: usize,
+    /// What part of the experiment these lines cover (a shard, a full or a partial merge), when not a whole
+    /// unsharded run: [`Manifest::coverage_note`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coverage: Option<String>,
     /// Per pose source.
     pub sources: Vec<SourceRow>,
     /// Per placement.
@@ -441,6 +445,7 @@ pub fn summarize(manifest: &Manifest, lines: &[Line]) -> anyhow::Result<Exp3Summ
         .collect();
     Ok(Exp3Summary {
         experiment: EXPERIMENT.into(),
+        coverage: manifest.coverage_note(),
         config,
         shard: manifest.shard,
         poses: trials.len(),
@@ -494,6 +499,10 @@ pub fn table(s: &Exp3Summary) -> String {
             f.join(", ")
         );
     }
+    if let Some(note) = &s.coverage {
+        t += note;
+        t += "\n";
+    }
     t
 }
 
@@ -506,16 +515,20 @@ fn write_report(out: &Path, s: &Exp3Summary, lines: &[Line]) -> anyhow::Result<S
     r.paragraph(&format!(
         "Scene {}; each insertion plans from the estimate of its own look: {} frames of the head sweep from a seeded \
          start, new sensor noise, a fresh map. SegICP uses the look's last frame alone, SegICP-DSR the map fused over \
-         the look. A successful pose has at least {} of 5 insertions in. σ per placement: √(mean per-axis variance) \
+         the look. A successful pose has at least {} of {} insertions in (the paper's 4 of 5, scaled). σ per placement: √(mean per-axis variance) \
          of the looks' final estimates (translation), and of their rotation vectors about the mean rotation. Shard {}; \
          version {}.",
         c.scene,
         c.frames,
-        SUCCESSFUL_POSE_MIN,
+        (SUCCESSFUL_POSE_MIN * c.insertions).div_ceil(5).max(1),
+        c.insertions,
         s.shard,
         env!("CARGO_PKG_VERSION")
     ));
     r.paragraph(&stages_text(c.perception.labels, c.perception.calibration, "funnel insertions"));
+    if let Some(note) = &s.coverage {
+        r.paragraph(note);
+    }
     r.heading("Funnel insertions in physics");
     let rows: Vec<Vec<String>> = s
         .sources

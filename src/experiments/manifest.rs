@@ -49,6 +49,17 @@ pub struct Manifest {
     /// For a merge: the shard directories it combined, in shard order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub merged_from: Vec<String>,
+    /// For a partial merge (`dsr merge --allow-missing`): the shard indices that were not given, so the
+    /// report says it covers only part of the experiment.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing_shards: Vec<usize>,
+    /// The shard count of the run a merge combined (0 for a shard or an unsharded run).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub merged_shard_count: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 impl Manifest {
@@ -75,7 +86,41 @@ impl Manifest {
             trials,
             records: 0,
             merged_from: Vec::new(),
+            missing_shards: Vec::new(),
+            merged_shard_count: 0,
         })
+    }
+
+    /// One sentence on what part of the experiment this directory covers, for the reports: the shard, a full
+    /// merge, or a partial merge naming the missing shards (`None` for a complete unsharded run).
+    pub fn coverage_note(&self) -> Option<String> {
+        let n = self.merged_shard_count;
+        if !self.missing_shards.is_empty() {
+            let missing: Vec<String> = self.missing_shards.iter().map(|i| i.to_string()).collect();
+            Some(format!(
+                "PARTIAL RESULTS: merged {} of {n} shards (missing shard(s) {}), so {} of the experiment's {} \
+                 trials are in this report.",
+                n - self.missing_shards.len(),
+                missing.join(", "),
+                self.trials.len(),
+                self.trials_total
+            ))
+        } else if n > 1 {
+            Some(format!(
+                "Merged from all {n} shards: {} of {} trials.",
+                self.trials.len(),
+                self.trials_total
+            ))
+        } else if self.shard.count > 1 {
+            Some(format!(
+                "Shard {} only: {} of the experiment's {} trials (merge the shards with dsr merge).",
+                self.shard,
+                self.trials.len(),
+                self.trials_total
+            ))
+        } else {
+            None
+        }
     }
 
     /// Reads `dir/manifest.json`.

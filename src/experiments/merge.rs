@@ -182,7 +182,9 @@ fn config_differences(a: &serde_json::Value, b: &serde_json::Value) -> String {
 }
 
 /// Checks that `shards` are exactly the `N` shards of one run of one experiment; returns them in shard order.
-pub fn check_shards(mut shards: Vec<ShardDir>) -> Result<Vec<ShardDir>, MergeError> {
+/// With `allow_missing`, shards may be missing (a partial merge; [`combine`] records which); duplicates and
+/// mismatches are still errors.
+pub fn check_shards(mut shards: Vec<ShardDir>, allow_missing: bool) -> Result<Vec<ShardDir>, MergeError> {
     let Some(first) = shards.first() else { return Err(MergeError::NoShards) };
     let (fm, fdir) = (&first.manifest, first.dir.clone());
     for s in &shards[1..] {
@@ -228,7 +230,7 @@ pub fn check_shards(mut shards: Vec<ShardDir>) -> Result<Vec<ShardDir>, MergeErr
     }
     let missing: Vec<String> =
         (0..count).filter(|i| !by_index.contains_key(i)).map(|i| i.to_string()).collect();
-    if !missing.is_empty() {
+    if !missing.is_empty() && !allow_missing {
         return Err(MergeError::Missing {
             missing: missing.join(", "),
             count,
@@ -240,7 +242,7 @@ pub fn check_shards(mut shards: Vec<ShardDir>) -> Result<Vec<ShardDir>, MergeErr
 }
 
 /// Merges checked shards: records ordered by trial index (file order within a trial), and a manifest for the
-/// whole experiment (shard `0/1`) listing the inputs.
+/// whole experiment (shard `0/1`) listing the inputs and, for a partial merge, the missing shards.
 pub fn combine(shards: &[ShardDir]) -> (Manifest, Vec<String>) {
     let mut records: Vec<&(usize, String)> = shards.iter().flat_map(|s| &s.records).collect();
     // Stable: within a trial the shard's own order is kept.
@@ -248,11 +250,15 @@ pub fn combine(shards: &[ShardDir]) -> (Manifest, Vec<String>) {
     let first = &shards[0].manifest;
     let mut trials: Vec<_> = shards.iter().flat_map(|s| s.manifest.trials.iter().cloned()).collect();
     trials.sort_by_key(|t| t.index);
+    let count = first.shard.count;
+    let present: Vec<usize> = shards.iter().map(|s| s.manifest.shard.index).collect();
     let manifest = Manifest {
         shard: Shard::ALL,
         trials,
         records: records.len(),
         merged_from: shards.iter().map(|s| s.dir.display().to_string()).collect(),
+        missing_shards: (0..count).filter(|i| !present.contains(i)).collect(),
+        merged_shard_count: count,
         ..first.clone()
     };
     (manifest, records.into_iter().map(|(_, l)| l.clone()).collect())
@@ -269,14 +275,17 @@ pub struct MergeSummary {
     pub trials: usize,
     /// Records in the merged output.
     pub records: usize,
+    /// Shards not given (a partial merge with `--allow-missing`).
+    pub missing_shards: Vec<usize>,
     /// Output directory.
     pub out: PathBuf,
     /// The summary text the experiment's report builder returned.
     pub summary: String,
 }
 
-/// Reads, checks and merges `dirs` into `out`, then rebuilds the report there.
-pub fn merge(out: &Path, dirs: &[PathBuf]) -> anyhow::Result<MergeSummary> {
+/// Reads, checks and merges `dirs` into `out`, then rebuilds the report there. With `allow_missing` a
+/// partial set of shards is merged and the manifest and report say which shards are missing.
+pub fn merge(out: &Path, dirs: &[PathBuf], allow_missing: bool) -> anyhow::Result<MergeSummary> {
     if dirs.is_empty() {
         return Err(MergeError::NoShards.into());
     }
@@ -286,7 +295,7 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> anyhow::Result<MergeSummary> {
         return Err(MergeError::OutputIsInput(d.clone()).into());
     }
     let shards = dirs.iter().map(|d| read_shard(d)).collect::<anyhow::Result<Vec<_>>>()?;
-    let shards = check_shards(shards)?;
+    let shards = check_shards(shards, allow_missing)?;
     let (mut manifest, lines) = combine(&shards);
     let experiment = super::find(&manifest.experiment).ok_or_else(|| {
         MergeError::UnknownExperiment(
@@ -302,6 +311,7 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> anyhow::Result<MergeSummary> {
         shards: shards.len(),
         trials: manifest.trials.len(),
         records: lines.len(),
+        missing_shards: manifest.missing_shards.clone(),
         out: out.to_path_buf(),
         summary,
     })
@@ -321,24 +331,45 @@ mod tests {
 
     #[test]
     fn merges_in_trial_order() {
-        let shards = check_shards(vec![shard_dir("b", 1, 2, 10), shard_dir("a", 0, 2, 10)]).unwrap();
+        let shards = check_shards(vec![shard_dir("b", 1, 2, 10), shard_dir("a", 0, 2, 10)], false).unwrap();
         let (m, lines) = combine(&shards);
         assert_eq!(m.shard, Shard::ALL);
         assert_eq!(m.trials.len(), 4);
         assert_eq!(lines, vec!["{\"trial\":0}", "{\"trial\":1}", "{\"trial\":2}", "{\"trial\":3}"]);
         assert_eq!(m.merged_from, vec!["a", "b"]);
+        assert!(m.missing_shards.is_empty());
+        assert_eq!(m.coverage_note().unwrap(), "Merged from all 2 shards: 4 of 4 trials.");
+    }
+
+    #[test]
+    fn partial_merge_only_when_allowed_and_says_so() {
+        let shards = || vec![shard_dir("a", 0, 3, 10), shard_dir("c", 2, 3, 10)];
+        assert!(matches!(check_shards(shards(), false), Err(MergeError::Missing { .. })));
+        let ok = check_shards(shards(), true).unwrap();
+        let (m, lines) = combine(&ok);
+        assert_eq!(m.missing_shards, vec![1]);
+        assert_eq!(lines, vec!["{\"trial\":0}", "{\"trial\":2}", "{\"trial\":3}"]);
+        let note = m.coverage_note().unwrap();
+        assert!(note.starts_with("PARTIAL RESULTS: merged 2 of 3 shards (missing shard(s) 1)"), "{note}");
+        assert!(note.contains("3 of the experiment's 4 trials"), "{note}");
+        // Duplicates stay errors in a partial merge.
+        let dup = check_shards(vec![shard_dir("a", 0, 3, 10), shard_dir("b", 0, 3, 10)], true);
+        assert!(matches!(dup, Err(MergeError::Duplicate { .. })));
     }
 
     #[test]
     fn detects_duplicate_missing_and_mismatched_shards() {
-        let dup = check_shards(vec![shard_dir("a", 0, 3, 10), shard_dir("b", 0, 3, 10)]).unwrap_err();
+        let dup = check_shards(vec![shard_dir("a", 0, 3, 10), shard_dir("b", 0, 3, 10)], false).unwrap_err();
         assert!(matches!(dup, MergeError::Duplicate { .. }), "{dup}");
         assert!(dup.to_string().contains("given twice"), "{dup}");
-        let missing = check_shards(vec![shard_dir("a", 0, 3, 10), shard_dir("c", 2, 3, 10)]).unwrap_err();
+        let missing =
+            check_shards(vec![shard_dir("a", 0, 3, 10), shard_dir("c", 2, 3, 10)], false).unwrap_err();
         assert_eq!(missing.to_string(), "missing shard(s) 1 of 3: got only 0, 2");
-        let config = check_shards(vec![shard_dir("a", 0, 2, 10), shard_dir("b", 1, 2, 20)]).unwrap_err();
+        let config =
+            check_shards(vec![shard_dir("a", 0, 2, 10), shard_dir("b", 1, 2, 20)], false).unwrap_err();
         assert!(config.to_string().contains("frames: 20 vs 10"), "{config}");
-        let count = check_shards(vec![shard_dir("a", 0, 2, 10), shard_dir("b", 1, 3, 10)]).unwrap_err();
+        let count =
+            check_shards(vec![shard_dir("a", 0, 2, 10), shard_dir("b", 1, 3, 10)], false).unwrap_err();
         assert!(matches!(count, MergeError::Count { .. }), "{count}");
     }
 }

@@ -10,6 +10,7 @@ use std::time::Instant;
 use anyhow::Context;
 use image::GrayImage;
 use nalgebra::{Isometry3, Point3};
+use perception::cloud::PointCloud;
 use perception::fusion::io::{map_to_cloud, REGISTRATION_MIN_CONFIDENCE};
 use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
 use perception::segmentation::{Backend, CnnSegmenter};
@@ -66,6 +67,7 @@ pub struct Sweep {
     previous_single: Vec<Option<Isometry3<f64>>>,
     previous_fused: Vec<Option<Isometry3<f64>>>,
     frames: usize,
+    last_t_world_camera: Option<Isometry3<f64>>,
 }
 
 impl Sweep {
@@ -74,7 +76,14 @@ impl Sweep {
         let fusion = Fusion::new(&SensorSetup::kinect(&perceiver.rig), params.clone())
             .context("creating the fusion")?;
         let n = perceiver.models.len();
-        Ok(Self { fusion, params, previous_single: vec![None; n], previous_fused: vec![None; n], frames: 0 })
+        Ok(Self {
+            fusion,
+            params,
+            previous_single: vec![None; n],
+            previous_fused: vec![None; n],
+            frames: 0,
+            last_t_world_camera: None,
+        })
     }
 
     /// The latest SegICP estimates (world frame), one per model; `None` where the last frame found none.
@@ -85,6 +94,18 @@ impl Sweep {
     /// The latest SegICP-DSR estimates (world frame), one per model.
     pub fn last_fused(&self) -> &[Option<Isometry3<f64>>] {
         &self.previous_fused
+    }
+
+    /// Surfels in the map now.
+    pub fn surfels(&self) -> usize {
+        self.fusion.map().surfels().len()
+    }
+
+    /// The fused labelled map as a world-frame cloud (surfels at or above the confidence threshold, seen from
+    /// the last tracked camera pose); empty before the first frame.
+    pub fn map_cloud(&self) -> PointCloud {
+        let origin = self.last_t_world_camera.map_or(Point3::origin(), |t| t * Point3::origin());
+        map_to_cloud(self.fusion.map(), self.params.confidence_threshold, None, origin)
     }
 
     /// Captures frame `index` with the head at (`pan`, `tilt`) rad, labels it with `cnn` (or, with `None`, the
@@ -138,6 +159,7 @@ impl Sweep {
             })
             .with_context(|| format!("fusing frame {index}"))?;
         self.frames += 1;
+        self.last_t_world_camera = Some(report.t_world_camera);
         times.fuse_ms = ms(t);
 
         let t = Instant::now();
