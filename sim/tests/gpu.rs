@@ -86,6 +86,7 @@ impl Diff {
     }
 }
 
+#[allow(clippy::needless_range_loop)] // indexes five parallel per-pixel arrays
 fn compare(cpu: &ViewBuffers, gpu: &ViewBuffers) -> Diff {
     assert_eq!((cpu.width, cpu.height), (gpu.width, gpu.height));
     let band = edge_band(cpu);
@@ -216,7 +217,7 @@ fn kinect_captures_match_the_cpu_path() {
     assert!(label_diff * 500 < ct.labels_ir.len(), "{label_diff}");
     let rgb_diff = cf.rgb.pixels().zip(gf.rgb.pixels()).filter(|(a, b)| a != b).count();
     eprintln!("ideal capture: {label_diff} IR label px and {rgb_diff} RGB px differ");
-    assert!(rgb_diff * 100 < cf.rgb.len() as usize / 3, "{rgb_diff}");
+    assert!(rgb_diff * 100 < cf.rgb.len() / 3, "{rgb_diff}");
     // With noise (same seed): the same noise model on nearly the same renders; sub-micrometre depth
     // differences still flip a few disparity quantisation steps and shifted-depth lookups.
     let noisy = Kinect1Sim::new(rig, NoiseParams::default(), 5);
