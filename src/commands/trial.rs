@@ -12,14 +12,12 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use nalgebra::Vector3;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use scenes::{ObjectClass, Scene, SceneInstance};
 use sim::physics::PhysicsParams;
 use sim::scoring::{NamedPose, TaskKind, TrialInputs, TrialOutcome, TrialResult};
 
 use crate::pipeline::trial::{
-    cap_grasp_trial_detailed, funnel_insertion_trial, moved_engine_scene, offset_pose, random_engine_pose,
+    cap_grasp_trial_detailed, funnel_insertion_trial, offset_pose, random_placement_instance,
 };
 
 /// Which tasks to run.
@@ -76,16 +74,12 @@ pub struct TrialArgs {
 
 /// One trial's instance: the scene and the true engine pose.
 fn trial_instance(scene: &Scene, placement: PlacementChoice, seed: u64) -> anyhow::Result<SceneInstance> {
-    let inst =
-        scene.instantiate(seed).with_context(|| format!("instantiating {} (seed {seed})", scene.name))?;
-    Ok(match placement {
-        PlacementChoice::Scene => inst,
-        PlacementChoice::Random => {
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            let t = random_engine_pose(&inst, &mut rng)?;
-            moved_engine_scene(&inst, &t)
+    match placement {
+        PlacementChoice::Scene => {
+            scene.instantiate(seed).with_context(|| format!("instantiating {} (seed {seed})", scene.name))
         }
-    })
+        PlacementChoice::Random => random_placement_instance(scene, seed),
+    }
 }
 
 /// Runs the trials.
@@ -113,11 +107,23 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
     };
     if !args.json {
         println!(
-            "{:>4} {:>6} {:>17} {:>8} {:>22} {:>9} {:>9} {:>9} {:>7} {:>7}",
-            "#", "seed", "task", "outcome", "failure", "metric mm", "peak N", "eng mm", "eng deg", "wall s"
+            "{:>4} {:>6} {:>17} {:>8} {:>22} {:>9} {:>7} {:>9} {:>9} {:>7} {:>7}",
+            "#",
+            "seed",
+            "task",
+            "outcome",
+            "failure",
+            "metric mm",
+            "slip mm",
+            "peak N",
+            "eng mm",
+            "eng deg",
+            "wall s"
         );
     }
     let mut successes = vec![0usize; tasks.len()];
+    let mut modes: std::collections::BTreeMap<(usize, String), usize> = Default::default();
+    let mut max_slip_mm = 0.0f64;
     let mut sim_s = 0.0;
     let mut wall_s = 0.0;
     for i in 0..args.trials {
@@ -139,7 +145,7 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
                 grip_force_n: params.grip_force_n,
                 dt_s: params.dt,
             };
-            let (result, metric_mm) = match task {
+            let (result, metric_mm, slip_mm) = match task {
                 TaskKind::CapGrasp => {
                     let d = cap_grasp_trial_detailed(&inst, &t_est, &source)?;
                     let r = TrialResult {
@@ -154,7 +160,7 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
                         sim_time_s: d.trial.sim_s,
                         wall_time_s: d.trial.wall_s,
                     };
-                    (r, d.trial.lift_mm)
+                    (r, d.trial.lift_mm, None)
                 }
                 TaskKind::FunnelInsertion => {
                     let f = funnel_insertion_trial(&inst, &t_est, &source)?;
@@ -170,11 +176,17 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
                         sim_time_s: f.sim_s,
                         wall_time_s: f.wall_s,
                     };
-                    (r, f.tip_depth_mm)
+                    (r, f.tip_depth_mm, f.planned.then_some(f.slip_in_hand_mm))
                 }
             };
             if result.outcome == TrialOutcome::Success {
                 successes[k] += 1;
+            }
+            if let Some(m) = &result.failure_mode {
+                *modes.entry((k, short(m).to_string())).or_default() += 1;
+            }
+            if let Some(s) = slip_mm {
+                max_slip_mm = max_slip_mm.max(s);
             }
             sim_s += result.sim_time_s;
             wall_s += result.wall_time_s;
@@ -184,13 +196,14 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
                 println!("{line}");
             } else {
                 println!(
-                    "{:>4} {:>6} {:>17} {:>8} {:>22} {:>9.2} {:>9.1} {:>9.3} {:>7.3} {:>7.1}",
+                    "{:>4} {:>6} {:>17} {:>8} {:>22} {:>9.2} {:>7} {:>9.1} {:>9.3} {:>7.3} {:>7.1}",
                     i,
                     seed,
                     sim::scoring::trial::mode_name(task),
                     if result.outcome == TrialOutcome::Success { "success" } else { "failure" },
                     result.failure_mode.as_deref().map(short).unwrap_or("-"),
                     metric_mm,
+                    slip_mm.map_or("-".to_string(), |s| format!("{s:.2}")),
                     result.peak_contact_force_n,
                     result.engine_displacement_m * 1e3,
                     result.engine_rotation_rad.to_degrees(),
@@ -207,6 +220,14 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
                 successes[k],
                 args.trials
             );
+            for ((kk, mode), count) in &modes {
+                if *kk == k {
+                    println!("  {mode}: {count}");
+                }
+            }
+        }
+        if tasks.contains(&TaskKind::FunnelInsertion) {
+            println!("largest funnel motion in the hand over the insertions: {max_slip_mm:.2} mm");
         }
         println!(
             "simulated {sim_s:.1} s in {wall_s:.1} s wall ({:.1}x real time incl. planning); {}",

@@ -188,6 +188,19 @@ pub fn random_engine_pose(base: &SceneInstance, rng: &mut impl Rng) -> anyhow::R
     Ok(Isometry3::from_parts(Translation3::from(p.coords), r))
 }
 
+/// Trial `seed`'s instance with the engine at a seeded random pose within reach: `scene` instantiated with
+/// `seed`, the engine moved to [`random_engine_pose`] drawn from a ChaCha8 stream seeded with `seed`, and
+/// reduced to the task objects ([`moved_engine_scene`]). `dsr trial --placement random` and the oracle
+/// tests use this.
+pub fn random_placement_instance(scene: &scenes::Scene, seed: u64) -> anyhow::Result<SceneInstance> {
+    use rand::SeedableRng;
+    let inst =
+        scene.instantiate(seed).with_context(|| format!("instantiating {} (seed {seed})", scene.name))?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let t = random_engine_pose(&inst, &mut rng)?;
+    Ok(moved_engine_scene(&inst, &t))
+}
+
 /// The task-only scene of a randomised trial: the table(s), the engine moved to `t_world_engine` with its cap
 /// seated, and the funnel; the other objects (bottle, clutter) are removed so the new placement cannot
 /// overlap them.
@@ -255,6 +268,32 @@ pub fn funnel_insertion_params() -> InsertionParams {
     }
 }
 
+/// The fallback hold angle of [`funnel_insertion_attempts`] (rad): 75°.
+pub const FUNNEL_HOLD_PHI_FALLBACK_RAD: f64 = 75.0 * std::f64::consts::PI / 180.0;
+
+/// The planner's attempts in physics trials, tried in order until one plans: [`funnel_insertion_params`]
+/// (24 rotations about the port axis, tip 100 mm above the rim on approach), then 72 rotations with the
+/// approach point at 100, 70 and 140 mm, then the funnel held at [`FUNNEL_HOLD_PHI_FALLBACK_RAD`]. The
+/// physics world puts the funnel in the hand with the in-hand pose of the attempt that planned; what changes
+/// first is where the hand is allowed to come from. Placements near the edge of
+/// the reach or under the head's camera leave few rotations whose approach clears the robot's own body and
+/// the planner's 7 mm margin, and the first set alone misses those.
+pub fn funnel_insertion_attempts() -> Vec<InsertionParams> {
+    let base = funnel_insertion_params();
+    let mut out = vec![base.clone()];
+    for height in [0.10, 0.07, 0.14] {
+        out.push(InsertionParams { yaw_candidates: 72, approach_height_m: height, ..base.clone() });
+    }
+    // Last, the hand tilted 5° further up (funnel at 75° to the approach): the palm clears the engine by a
+    // few more millimetres, still above the ~70° where the bowl meets the palm.
+    out.push(InsertionParams {
+        t_tcp_funnel: planning::tasks::t_tcp_funnel(FUNNEL_HOLD_PHI_FALLBACK_RAD),
+        yaw_candidates: 72,
+        ..base
+    });
+    out
+}
+
 /// How far past the scored 21 mm the planner aims the tip (m): the servo's sag under the funnel's weight and
 /// the contact compliance leave the tip a fraction of a millimetre short of the planned depth, and aiming at
 /// the threshold itself would score a clean insertion as a miss.
@@ -296,7 +335,7 @@ pub fn funnel_insertion_trial(
         &excluded,
     )?;
     let settings = PlannerSettings::for_arm(&arm);
-    let params = funnel_insertion_params();
+    let attempts = funnel_insertion_attempts();
     let failed = |failure: String| FunnelInsertionTrial {
         pose_source: pose_source.into(),
         planned: false,
@@ -312,17 +351,28 @@ pub fn funnel_insertion_trial(
         sim_s: 0.0,
         wall_s: t0.elapsed().as_secs_f64(),
     };
-    let plan = match plan_funnel_insertion(
-        &arm,
-        &obstacles,
-        &engine_obj.name,
-        t_world_engine_estimate,
-        &q_start,
-        &settings,
-        &params,
-    ) {
-        Ok(p) => p,
-        Err(e) => return Ok(failed(format!("planning: {e}"))),
+    let mut planned = None;
+    let mut last_err = None;
+    for params in attempts {
+        match plan_funnel_insertion(
+            &arm,
+            &obstacles,
+            &engine_obj.name,
+            t_world_engine_estimate,
+            &q_start,
+            &settings,
+            &params,
+        ) {
+            Ok(p) => {
+                planned = Some((p, params));
+                break;
+            }
+            Err(e) => last_err = Some(e),
+        }
+    }
+    let Some((plan, params)) = planned else {
+        let e = last_err.map_or_else(|| "no attempt".to_string(), |e| e.to_string());
+        return Ok(failed(format!("planning: {e}")));
     };
 
     // The true scene, cap out, funnel in the hand.
@@ -396,4 +446,60 @@ pub fn funnel_insertion_trial(
         sim_s: world.time_s(),
         wall_s: t0.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    //! The oracle ceiling (issue 4): trials planned from the true engine pose over seeded random placements
+    //! within reach must all succeed, with the funnel kept in the hand. The quick test runs a few placements;
+    //! the full 20 grasps / 50 insertions are `#[ignore]`d (`cargo test --release -p segicp-dsr --bin dsr
+    //! oracle_ceiling -- --ignored`, or `dsr trial --task grasp -n 20` and `dsr trial --task insert -n 50`).
+    use super::*;
+
+    /// Largest motion of the funnel in the hand over an oracle insertion (m).
+    const MAX_ORACLE_SLIP_M: f64 = 0.0005;
+
+    fn truth(inst: &SceneInstance) -> Isometry3<f64> {
+        inst.first_of_class(ObjectClass::Engine).expect("engine").t_world_object
+    }
+
+    /// Runs `grasps` cap grasps and `insertions` funnel insertions on placements of seeds 1.. and lists every
+    /// failure.
+    fn ceiling(grasps: u64, insertions: u64) -> Vec<String> {
+        let scene = scenes::Scene::resolve("oil_change").expect("builtin scene");
+        let mut failures = Vec::new();
+        for seed in 1..=grasps {
+            let inst = random_placement_instance(&scene, seed).expect("placement");
+            let d = cap_grasp_trial_detailed(&inst, &truth(&inst), "ground_truth").expect("trial");
+            if !d.trial.success {
+                failures.push(format!("grasp seed {seed}: {:?}", d.trial.failure));
+            }
+        }
+        for seed in 1..=insertions {
+            let inst = random_placement_instance(&scene, seed).expect("placement");
+            let f = funnel_insertion_trial(&inst, &truth(&inst), "ground_truth").expect("trial");
+            if !f.success {
+                failures.push(format!("insertion seed {seed}: {:?}", f.failure));
+            } else if f.slip_in_hand_mm * 1e-3 >= MAX_ORACLE_SLIP_M {
+                failures.push(format!(
+                    "insertion seed {seed}: funnel moved {:.2} mm in the hand",
+                    f.slip_in_hand_mm
+                ));
+            }
+        }
+        failures
+    }
+
+    #[test]
+    fn oracle_trials_succeed_on_a_few_random_placements() {
+        let failures = ceiling(2, 3);
+        assert!(failures.is_empty(), "{failures:#?}");
+    }
+
+    #[test]
+    #[ignore = "full oracle ceiling, several minutes: 20 grasps and 50 insertions"]
+    fn oracle_ceiling_20_grasps_50_insertions() {
+        let failures = ceiling(20, 50);
+        assert!(failures.is_empty(), "{failures:#?}");
+    }
 }
