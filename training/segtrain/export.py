@@ -24,7 +24,7 @@ from onnx import helper, numpy_helper
 from PIL import Image
 
 from .data import MEAN, STD, box_reduce, load_split, normalise
-from .model import CLASSES, SegNetLite
+from .model import CLASSES, load_segnet
 
 OPSET = 17
 INPUT_W, INPUT_H = 320, 240
@@ -58,8 +58,7 @@ def zeros_to_constant_of_shape(model: onnx.ModelProto) -> int:
 
 
 def export(checkpoint: str, out: str, metrics: dict | None) -> onnx.ModelProto:
-    model = SegNetLite()
-    model.load_state_dict(torch.load(checkpoint, map_location="cpu"))
+    model = load_segnet(checkpoint)
     model.eval()
     x = torch.zeros(1, 3, INPUT_H, INPUT_W)
     torch.onnx.export(

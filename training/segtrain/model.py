@@ -37,7 +37,9 @@ class SegNetLite(nn.Module):
     Input: (N, 3, H, W) normalised RGB with H, W multiples of 16. Output: (N, C, H, W) class logits.
     """
 
-    def __init__(self, num_classes: int = len(CLASSES), width: tuple[int, int, int, int] = (16, 32, 64, 64)):
+    def __init__(
+        self, num_classes: int = len(CLASSES), width: tuple[int, int, int, int] = (16, 32, 64, 64), bottleneck: int = 0
+    ):
         super().__init__()
         c1, c2, c3, c4 = width
         self.enc1 = conv_bn_relu(3, c1)
@@ -49,6 +51,9 @@ class SegNetLite(nn.Module):
         self.dec2 = conv_bn_relu(c2, c1)
         self.dec1 = conv_bn_relu(c1, c1)
         self.classifier = nn.Conv2d(c1, num_classes, 1)
+        # Optional 3x3 convolutions at 1/16 resolution between the last pooling and the first unpooling: cheap
+        # (20x15 pixels at a 320x240 input) and each widens the receptive field by 32 input pixels.
+        self.bottleneck = nn.Sequential(*[conv_bn_relu(c4, c4) for _ in range(bottleneck)]) if bottleneck else None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         e1 = self.enc1(x)
@@ -59,11 +64,26 @@ class SegNetLite(nn.Module):
         p3, i3 = F.max_pool2d(e3, 2, 2, return_indices=True)
         e4 = self.enc4(p3)
         p4, i4 = F.max_pool2d(e4, 2, 2, return_indices=True)
+        if self.bottleneck is not None:
+            p4 = self.bottleneck(p4)
         d4 = self.dec4(unpool(p4, i4, e4))
         d3 = self.dec3(unpool(d4, i3, e3))
         d2 = self.dec2(unpool(d3, i2, e2))
         d1 = self.dec1(unpool(d2, i1, e1))
         return self.classifier(d1)
+
+
+def bottleneck_depth(state: dict) -> int:
+    """Number of bottleneck convolutions recorded in a SegNetLite state dict (0 for the original network)."""
+    return len({k.split(".")[1] for k in state if k.startswith("bottleneck.")})
+
+
+def load_segnet(path: str) -> SegNetLite:
+    """A SegNetLite built to the shape of the checkpoint at ``path`` and loaded from it."""
+    state = torch.load(path, map_location="cpu")
+    model = SegNetLite(bottleneck=bottleneck_depth(state))
+    model.load_state_dict(state)
+    return model
 
 
 class Discriminator(nn.Module):

@@ -23,20 +23,48 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from .data import load_split, normalise, summary
+from .data import MEAN, STD, load_split, normalise, summary
 from .metrics import confusion, iou_from_confusion
-from .model import CLASSES, Discriminator, SegNetLite, scaled_ground_truth
+from .model import CLASSES, Discriminator, SegNetLite, bottleneck_depth, scaled_ground_truth
 
 
-def class_weights(fractions: list[float]) -> torch.Tensor:
-    """(f_background / f_c)^0.25, clipped to [1, 4]: a mild boost for the small classes."""
+def class_weights(fractions: list[float], power: float = 0.25) -> torch.Tensor:
+    """(f_background / f_c)^power, clipped to [1, 4]: a mild boost for the small classes (power 0: uniform).
+    The boost trades precision for recall: it moves the decision boundary into the background."""
     f = np.maximum(np.array(fractions, np.float64), 1e-6)
-    w = np.clip((f[0] / f) ** 0.25, 1.0, 4.0)
+    w = np.clip((f[0] / f) ** power, 1.0, 4.0)
     return torch.tensor(w, dtype=torch.float32)
 
 
+def soft_dice(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """1 - soft Dice over the batch, averaged over the foreground classes (1..C-1): an overlap term that does
+    not let the large background class dominate, so the small classes (funnel, bottle, cap) count as much as
+    the engine."""
+    probs = logits.softmax(1)
+    onehot = F.one_hot(target, probs.shape[1]).permute(0, 3, 1, 2).to(probs.dtype)
+    inter = (probs * onehot).sum((0, 2, 3))
+    denom = probs.sum((0, 2, 3)) + onehot.sum((0, 2, 3))
+    dice = (2 * inter + 1.0) / (denom + 1.0)
+    return (1 - dice[1:]).mean()
+
+
+def colour_jitter(xb: np.ndarray, rng: np.random.Generator, amount: float) -> np.ndarray:
+    """(N, H, W, 3) uint8 -> normalised float32 NCHW with a random per-image brightness, per-channel gain and
+    offset: v' = clip(v/255 * g_c + o, 0, 1), g_c = b * U(1 - a/2, 1 + a/2), b ~ U(1 - a, 1 + a),
+    o ~ U(-a/2, a/2). ``amount`` = 0 gives exactly ``normalise``."""
+    if amount <= 0:
+        return normalise(xb)
+    n = len(xb)
+    b = rng.uniform(1 - amount, 1 + amount, (n, 1, 1, 1))
+    g = b * rng.uniform(1 - amount / 2, 1 + amount / 2, (n, 1, 1, 3))
+    o = rng.uniform(-amount / 2, amount / 2, (n, 1, 1, 1))
+    x = np.clip(xb.astype(np.float32) / np.float32(255.0) * g.astype(np.float32) + o.astype(np.float32), 0, 1)
+    x = (x - np.array(MEAN, np.float32)) / np.array(STD, np.float32)
+    return np.ascontiguousarray(x.transpose(0, 3, 1, 2).astype(np.float32))
+
+
 def evaluate(model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int = 8) -> dict:
-    """Per-class IoU over the whole split, plus the mean and σ over images of the per-image mean IoU over
+    """Per-class IoU and the confusion matrix (rows: truth, columns: prediction) over the whole split, plus the mean and σ over images of the per-image mean IoU over
     engine, funnel and oil bottle (classes present in the image's truth or prediction)."""
     model.eval()
     n_cls = len(CLASSES)
@@ -60,6 +88,7 @@ def evaluate(model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int
         "per_image_sigma_iou": float(np.std(per_image)) if per_image else None,
         "images": int(len(x_u8)),
         "pixel_accuracy": float(np.trace(cm) / cm.sum()),
+        "confusion_truth_rows": cm.tolist(),
     }
 
 
@@ -78,6 +107,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--init", help="start from this segmentor checkpoint (continued training)")
     ap.add_argument("--init-disc", help="start the discriminator from this checkpoint")
+    ap.add_argument("--weight-power", type=float, default=0.25, help="class weights (f_bg/f_c)^p of the cross-entropy")
+    ap.add_argument("--dice", type=float, default=0.0, help="weight of the soft-Dice term (foreground classes)")
+    ap.add_argument("--jitter", type=float, default=0.0, help="colour jitter amount (0 = none)")
+    ap.add_argument("--save-every", type=float, default=10.0, help="minutes between intermediate checkpoints")
     args = ap.parse_args(argv)
 
     torch.manual_seed(args.seed)
@@ -94,16 +127,18 @@ def main(argv: list[str] | None = None) -> None:
 
     meta = summary(args.data)
     x_train, y_train = load_split(args.data, "train")
-    x_held, y_held = load_split(args.data, "heldout")
     cw, ch = (int(v) for v in args.crop.split("x"))
     n, h, w = y_train.shape
-    weights = class_weights(meta["train_class_fraction"])
-    say(f"train {n} heldout {len(x_held)} size {w}x{h} crop {cw}x{ch} weights {weights.numpy().round(2).tolist()}")
+    weights = class_weights(meta["train_class_fraction"], args.weight_power)
+    say(f"train {n} size {w}x{h} crop {cw}x{ch} weights {weights.numpy().round(2).tolist()}")
 
-    model = SegNetLite()
     if args.init:
-        model.load_state_dict(torch.load(args.init, map_location="cpu"))
+        state = torch.load(args.init, map_location="cpu")
+        model = SegNetLite(bottleneck=bottleneck_depth(state))
+        model.load_state_dict(state)
         say(f"segmentor initialised from {args.init}")
+    else:
+        model = SegNetLite()
     opt = torch.optim.Adam(model.parameters(), lr=args.lr)
     disc = Discriminator() if args.adversarial else None
     if disc is not None and args.init_disc:
@@ -117,7 +152,11 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.time()
     step = 0
     ema = None
+    next_save = args.save_every * 60.0
     while True:
+        if time.time() - t0 >= next_save:
+            torch.save(model.state_dict(), out / "model.pt")
+            next_save += args.save_every * 60.0
         frac = (time.time() - t0) / budget
         if frac >= 1.0:
             break
@@ -132,13 +171,17 @@ def main(argv: list[str] | None = None) -> None:
         yb = np.stack([y_train[i, b : b + ch, a : a + cw] for i, a, b in zip(idx, ox, oy)])
         xb[flip] = xb[flip][:, :, ::-1]
         yb[flip] = yb[flip][:, :, ::-1]
-        xt = torch.from_numpy(normalise(xb))
+        xt = torch.from_numpy(colour_jitter(xb, rng, args.jitter))
         yt = torch.from_numpy(yb.astype(np.int64))
 
         model.train()
         logits = model(xt)
         ce = F.cross_entropy(logits, yt, weight=weights)
         loss = ce
+        dice = torch.zeros(())
+        if args.dice > 0:
+            dice = soft_dice(logits, yt)
+            loss = loss + args.dice * dice
         adv_g = torch.zeros(())
         d_loss = torch.zeros(())
         lam = 0.0
@@ -159,7 +202,7 @@ def main(argv: list[str] | None = None) -> None:
             # Segmentor: fool the discriminator.
             d_g = disc(xt, probs)
             adv_g = F.binary_cross_entropy_with_logits(d_g, torch.ones_like(d_g))
-            loss = ce + lam * adv_g
+            loss = loss + lam * adv_g
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -167,13 +210,14 @@ def main(argv: list[str] | None = None) -> None:
         ema = ce.item() if ema is None else 0.98 * ema + 0.02 * ce.item()
         if step % 50 == 0:
             say(
-                f"step {step} t {time.time() - t0:.0f}s lr {lr:.2e} ce {ema:.4f} adv {adv_g.item():.3f} d {d_loss.item():.3f} lam {lam:.3f}"
+                f"step {step} t {time.time() - t0:.0f}s lr {lr:.2e} ce {ema:.4f} dice {dice.item():.3f} adv {adv_g.item():.3f} d {d_loss.item():.3f} lam {lam:.3f}"
             )
     train_s = time.time() - t0
     say(f"trained {step} steps in {train_s:.0f} s")
     torch.save(model.state_dict(), out / "model.pt")
     if disc is not None:
         torch.save(disc.state_dict(), out / "disc.pt")
+    x_held, y_held = load_split(args.data, "heldout")
     metrics = evaluate(model, x_held, y_held)
     metrics.update(
         {
@@ -190,6 +234,10 @@ def main(argv: list[str] | None = None) -> None:
             "dataset_seed": meta.get("seed"),
             "init": args.init,
             "lr": args.lr,
+            "dice": args.dice,
+            "weight_power": args.weight_power,
+            "jitter": args.jitter,
+            "bottleneck": bottleneck_depth(model.state_dict()),
         }
     )
     with open(out / "metrics.json", "w") as f:

@@ -1,0 +1,51 @@
+//! Criterion benchmarks of one segmentation call (pre-processing, inference, argmax, upsampling) of the shipped
+//! model on a 320x240 and a 640x480 fixture frame: the pure-Rust interpreter, and with the `ort` feature (and
+//! `ORT_DYLIB_PATH`) ONNX Runtime on one thread.
+//!
+//!     cargo bench -p perception --bench segmentation
+//!     ORT_DYLIB_PATH=... cargo bench -p perception --features ort --bench segmentation
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use image::RgbImage;
+use perception::segmentation::CnnSegmenter;
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+
+fn models_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../models")
+}
+
+fn frames() -> Vec<(&'static str, RgbImage)> {
+    let fx = models_dir().join("fixtures");
+    let load = |n: &str| image::open(fx.join(n)).expect("fixture frame").to_rgb8();
+    vec![("320x240", load("heldout_000.rgb.png")), ("640x480", load("frame_640x480.rgb.png"))]
+}
+
+fn segmentation_benches(c: &mut Criterion) {
+    let model = models_dir().join("segnet.onnx");
+    let frames = frames();
+    let mut pure = CnnSegmenter::load(&model).expect("the shipped model loads");
+    let mut g = c.benchmark_group("segment/pure_rust");
+    g.sample_size(20);
+    for (size, rgb) in &frames {
+        g.bench_function(*size, |b| b.iter(|| black_box(pure.segment_rgb(rgb).unwrap())));
+    }
+    g.finish();
+    #[cfg(feature = "ort")]
+    {
+        if std::env::var_os("ORT_DYLIB_PATH").is_some() {
+            let mut ort = perception::segmentation::OrtBackend::load(&model, None, 1).unwrap();
+            let mut g = c.benchmark_group("segment/onnxruntime_1_thread");
+            g.sample_size(20);
+            for (size, rgb) in &frames {
+                g.bench_function(*size, |b| b.iter(|| black_box(ort.segment_rgb(rgb).unwrap())));
+            }
+            g.finish();
+        } else {
+            eprintln!("ORT_DYLIB_PATH not set: skipping the onnxruntime benchmark");
+        }
+    }
+}
+
+criterion_group!(benches, segmentation_benches);
+criterion_main!(benches);
