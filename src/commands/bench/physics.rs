@@ -38,14 +38,15 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         println!(
-            "{}: {:.1} us/step, {:.0} steps/s, {:.1}x real time at {} Hz ({} bodies, {} contact pairs)",
+            "{}: {:.1} us/step, {:.0} steps/s, {:.1}x real time at {} Hz ({} bodies, {} contact pairs, {} objects awake)",
             report.engine,
             report.us_per_step,
             report.steps_per_s,
             report.realtime_factor,
             (1.0 / report.dt_s).round(),
             report.bodies,
-            report.contact_pairs
+            report.contact_pairs,
+            report.awake_objects
         );
     }
     #[cfg(feature = "mujoco")]
