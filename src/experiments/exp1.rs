@@ -16,13 +16,11 @@ use anyhow::Context;
 use image::GrayImage;
 use indicatif::{ProgressBar, ProgressStyle};
 use perception::registration::{pose_error, PoseError, SelectionMetric};
-use robots::models::system;
 use robots::sensor::PoseRecord;
-use robots::Kinect1Device;
 use scenes::{CameraTrajectory, Scene};
 use serde::{Deserialize, Serialize};
 
-use crate::pipeline::calibration::{cache_path, camera_belief, CalibrationOptions, CalibrationUsed};
+use crate::pipeline::calibration::CalibrationUsed;
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CalibrationSource, LabelSource, ObjectEstimate, Perceiver};
 use crate::pipeline::records::mean_std;
@@ -167,31 +165,7 @@ impl Exp1Perception {
     /// Loads the CNN, gets the camera parameters (calibrating and caching if asked and missing), builds the
     /// models. The robot's base pose is read from each scene at run time.
     pub fn new(opts: &PerceptionOptions) -> anyhow::Result<Self> {
-        let sys = system();
-        let device =
-            Kinect1Device::true_device(&sys.tree, opts.device_seed).context("the true Kinect1 device")?;
-        let calibration_file = opts
-            .calibration_file
-            .clone()
-            .unwrap_or_else(|| cache_path(&opts.calibration_cache, opts.device_seed));
-        let calib_opts =
-            CalibrationOptions { views: opts.calibration_views, ..CalibrationOptions::default() };
-        let (camera, calibration_used) = camera_belief(
-            opts.calibration_source(),
-            &sys,
-            &device,
-            opts.device_seed,
-            &calibration_file,
-            &calib_opts,
-            false,
-        )?;
-        let cnn = match opts.label_source() {
-            LabelSource::Oracle => None,
-            LabelSource::Cnn => Some(
-                perception::segmentation::CnnSegmenter::load(&opts.model)
-                    .with_context(|| format!("loading the segmentation model {}", opts.model.display()))?,
-            ),
-        };
+        let (camera, calibration_used, cnn) = opts.camera_and_cnn()?;
         let perceiver =
             Perceiver::with_camera(&camera, opts.label_source(), nalgebra::Isometry3::identity())?;
         Ok(Self { perceiver, cnn, calibration_used })

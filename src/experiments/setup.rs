@@ -21,7 +21,9 @@ use crate::pipeline::calibration::{
     cache_path, camera_belief, CalibrationOptions, CalibrationUsed, DEMO_VIEWS,
 };
 use crate::pipeline::capture::SimSession;
-use crate::pipeline::estimate::{CalibrationSource, LabelSource, Method, ObjectEstimate, Perceiver};
+use crate::pipeline::estimate::{
+    CalibrationSource, CameraBelief, LabelSource, Method, ObjectEstimate, Perceiver,
+};
 use crate::pipeline::sweep::{sweep_fusion_params, StageTimes, Sweep};
 
 use super::placement::EnginePlacement;
@@ -85,6 +87,39 @@ impl PerceptionOptions {
         }
     }
 
+    /// The camera parameters perception believes (calibrating and caching first if asked and missing), where
+    /// they came from, and the CNN when labels are the CNN's: what every experiment's perception is built on.
+    pub fn camera_and_cnn(
+        &self,
+    ) -> anyhow::Result<(CameraBelief, CalibrationUsed, Option<CnnSegmenter<PureRustBackend>>)> {
+        let sys = system();
+        let device =
+            Kinect1Device::true_device(&sys.tree, self.device_seed).context("the true Kinect1 device")?;
+        let calibration_file = self
+            .calibration_file
+            .clone()
+            .unwrap_or_else(|| cache_path(&self.calibration_cache, self.device_seed));
+        let calib_opts =
+            CalibrationOptions { views: self.calibration_views, ..CalibrationOptions::default() };
+        let (camera, calibration_used) = camera_belief(
+            self.calibration_source(),
+            &sys,
+            &device,
+            self.device_seed,
+            &calibration_file,
+            &calib_opts,
+            false,
+        )?;
+        let cnn = match self.labels {
+            LabelsArg::Oracle => None,
+            LabelsArg::Cnn => Some(
+                CnnSegmenter::load(&self.model)
+                    .with_context(|| format!("loading the segmentation model {}", self.model.display()))?,
+            ),
+        };
+        Ok((camera, calibration_used, cnn))
+    }
+
     /// The configuration to record.
     pub fn config(&self) -> PerceptionConfig {
         let labels = self.label_source();
@@ -115,31 +150,7 @@ impl ExperimentPerception {
     /// Loads the CNN, gets the camera parameters (calibrating if asked and not cached) and builds the engine
     /// model for the robot of `scene`.
     pub fn new(scene: &Scene, opts: &PerceptionOptions) -> anyhow::Result<Self> {
-        let sys = system();
-        let device =
-            Kinect1Device::true_device(&sys.tree, opts.device_seed).context("the true Kinect1 device")?;
-        let calibration_file = opts
-            .calibration_file
-            .clone()
-            .unwrap_or_else(|| cache_path(&opts.calibration_cache, opts.device_seed));
-        let calib_opts =
-            CalibrationOptions { views: opts.calibration_views, ..CalibrationOptions::default() };
-        let (camera, calibration_used) = camera_belief(
-            opts.calibration_source(),
-            &sys,
-            &device,
-            opts.device_seed,
-            &calibration_file,
-            &calib_opts,
-            false,
-        )?;
-        let cnn = match opts.labels {
-            LabelsArg::Oracle => None,
-            LabelsArg::Cnn => Some(
-                CnnSegmenter::load(&opts.model)
-                    .with_context(|| format!("loading the segmentation model {}", opts.model.display()))?,
-            ),
-        };
+        let (camera, calibration_used, cnn) = opts.camera_and_cnn()?;
         let mut perceiver = Perceiver::with_camera(&camera, opts.label_source(), scene.robot.t_world_base)?;
         perceiver.models.retain(|m| m.class == ObjectClass::Engine);
         anyhow::ensure!(perceiver.models.len() == 1, "perception has no engine model");
