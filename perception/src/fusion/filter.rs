@@ -1,22 +1,77 @@
 //! Edge-preserving bilateral filter of depth images (ElasticFusion: 13x13 window, σ_s 4.5 px, σ_r 30 mm).
 //!
-//! Depth is in metres, 0 marks invalid pixels, which neither receive nor give weight. The range weight comes
-//! from a lookup table (0.25 mm steps, cut at 3 σ_r), so the inner loop is loads, a table index and two
-//! multiply-adds.
+//! Depth is in metres, 0 marks invalid pixels, which neither receive nor give weight. The range weight
+//! exp(-d²/2σ_r²) is cut at 3 σ_r and evaluated in registers (`exp(-e) = (exp(-e/16))^16`, a degree-5
+//! polynomial then four squarings: relative error below 2e-5) instead of a table, so that the inner loops
+//! run over many pixels at once with no gathers: both passes of the separable filter loop over the window
+//! taps outside and along the image row inside, with the row zero-padded by the window radius so that the
+//! borders need no branches. Where the CPU has AVX2 (detected at run time) those loops are compiled for it
+//! as well, 8 pixels an instruction instead of SSE2's 4.
 
 use rayon::prelude::*;
 
-/// Table resolution of the range weight, metres per entry.
-const LUT_STEP_M: f32 = 2.5e-4;
+/// Range exponent `d²/2σ_r²` at the cut (3 σ_r).
+const CUT_EXPONENT: f32 = 4.5;
 
-/// A bilateral filter with precomputed spatial and range weights.
+/// Range weight of a depth difference `diff` (metres) for `k = 1/2σ_r²`, times the validity of the
+/// neighbour depth `neighbour` (0 when invalid), without branches or table look-ups.
+#[inline(always)]
+fn range_weight(diff: f32, neighbour: f32, k: f32) -> f32 {
+    let e = diff * diff * k;
+    let y = e.min(CUT_EXPONENT) * (1.0 / 16.0);
+    // exp(-y), y in [0, 0.28]: Taylor to degree 5 (error < 7e-7 relative), then raised to the 16th power.
+    let mut p = 1.0 - y * (1.0 - y * (0.5 - y * (1.0 / 6.0 - y * (1.0 / 24.0 - y * (1.0 / 120.0)))));
+    p *= p;
+    p *= p;
+    p *= p;
+    p *= p;
+    if e < CUT_EXPONENT && neighbour > 0.0 {
+        p
+    } else {
+        0.0
+    }
+}
+
+/// One window tap along a row: `sw += ws·w`, `sd += ws·w·d` with `w` the range weight of each pixel's
+/// neighbour depth `src` against its centre depth `centre`.
+#[inline(always)]
+fn tap(ws: f32, src: &[f32], centre: &[f32], k: f32, sw: &mut [f32], sd: &mut [f32]) {
+    for (((a, b), &d), &c) in sw.iter_mut().zip(sd.iter_mut()).zip(src).zip(centre) {
+        let w = ws * range_weight(d - c, d, k);
+        *a += w;
+        *b += w * d;
+    }
+}
+
+/// [`tap`] compiled for AVX2 (8 pixels per instruction instead of SSE2's 4).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn tap_avx2(ws: f32, src: &[f32], centre: &[f32], k: f32, sw: &mut [f32], sd: &mut [f32]) {
+    tap(ws, src, centre, k, sw, sd)
+}
+
+/// The filtered row: `sd / sw` where the centre is valid, 0 elsewhere.
+#[inline(always)]
+fn finish(centre: &[f32], sw: &[f32], sd: &[f32], out: &mut [f32]) {
+    for (((o, &c), &a), &b) in out.iter_mut().zip(centre).zip(sw).zip(sd) {
+        *o = if c > 0.0 { b / a } else { 0.0 };
+    }
+}
+
+/// A bilateral filter with precomputed spatial weights.
 #[derive(Clone, Debug)]
 pub struct BilateralFilter {
     radius: usize,
     spatial: Vec<f32>,
     spatial_2d: Vec<f32>,
-    range_lut: Vec<f32>,
+    /// 1 / 2σ_r², 1/m².
+    range_k: f32,
     exact: bool,
+    /// The CPU has AVX2 (checked once, at construction).
+    avx2: bool,
 }
 
 impl BilateralFilter {
@@ -33,31 +88,23 @@ impl BilateralFilter {
                 spatial_2d.push(wx * wy);
             }
         }
-        let n = (3.0 * sigma_m / LUT_STEP_M).ceil() as usize + 1;
-        // The last entry is 0: every difference beyond 3 σ_r lands on it (the index is clamped), so the
-        // inner loops have no branch.
-        let range_lut = (0..=n)
-            .map(|i| {
-                let d = i as f32 * LUT_STEP_M;
-                if i == n {
-                    0.0
-                } else {
-                    (-(d * d) / (2.0 * sigma_m * sigma_m)).exp()
-                }
-            })
-            .collect();
-        Self { radius, spatial, spatial_2d, range_lut, exact }
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        Self { radius, spatial, spatial_2d, range_k: 1.0 / (2.0 * sigma_m * sigma_m), exact, avx2 }
     }
 
-    /// Range weight of a depth difference `d` (metres) times the validity of the neighbour `neighbour`
-    /// (0 for an invalid pixel), without branches.
-    #[inline(always)]
-    fn range_weight(&self, d: f32, neighbour: f32) -> f32 {
-        let last = self.range_lut.len() - 1;
-        // The saturating cast sends huge differences (and NaN) to a large index or 0; both are clamped.
-        let i = ((d.abs() * (1.0 / LUT_STEP_M)) as usize).min(last);
-        let valid = if neighbour > 0.0 { 1.0 } else { 0.0 };
-        self.range_lut[i] * valid
+    /// [`tap`] with the widest instructions the CPU has.
+    #[inline]
+    fn tap(&self, ws: f32, src: &[f32], centre: &[f32], sw: &mut [f32], sd: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is true only when the CPU reported AVX2.
+            unsafe { tap_avx2(ws, src, centre, self.range_k, sw, sd) };
+            return;
+        }
+        tap(ws, src, centre, self.range_k, sw, sd)
     }
 
     /// Filters `depth` (metres, row-major `width` x `height`, 0 invalid) into `out`; `scratch` holds the
@@ -72,83 +119,60 @@ impl BilateralFilter {
             self.apply_exact(depth, width, height, out);
             return;
         }
-        let r = self.radius as isize;
-        // Rows.
-        scratch.par_chunks_mut(width).enumerate().for_each(|(v, row_out)| {
-            let row = &depth[v * width..(v + 1) * width];
-            for (u, o) in row_out.iter_mut().enumerate() {
-                let c = row[u];
-                if c <= 0.0 {
-                    *o = 0.0;
-                    continue;
+        let r = self.radius;
+        // Rows: each row copied into a buffer padded with `r` invalid pixels on either side; per tap, one
+        // pass along the row.
+        scratch.par_chunks_mut(width).enumerate().for_each_init(
+            || (vec![0.0f32; width + 2 * r], vec![0.0f32; width], vec![0.0f32; width]),
+            |(pad, sw, sd), (v, row_out)| {
+                let row = &depth[v * width..(v + 1) * width];
+                pad[r..r + width].copy_from_slice(row);
+                sw.fill(0.0);
+                sd.fill(0.0);
+                for (t, &ws) in self.spatial.iter().enumerate() {
+                    self.tap(ws, &pad[t..t + width], row, sw, sd);
                 }
-                let (lo, hi) =
-                    ((u as isize - r).max(0) as usize, (u as isize + r).min(width as isize - 1) as usize);
-                let (mut sw, mut sd) = (0.0f32, 0.0f32);
-                let spatial = &self.spatial[lo + self.radius - u..];
-                for (&d, &ws) in row[lo..=hi].iter().zip(spatial) {
-                    let w = ws * self.range_weight(d - c, d);
-                    sw += w;
-                    sd += w * d;
-                }
-                *o = sd / sw;
-            }
-        });
+                finish(row, sw, sd, row_out);
+            },
+        );
         // Columns, range weights against the original centre depth; rows of the window outer so the inner
         // loop runs along memory.
         let scratch = &*scratch;
         out.par_chunks_mut(width).enumerate().for_each_init(
             || (vec![0.0f32; width], vec![0.0f32; width]),
             |(sw, sd), (v, row_out)| {
-                let (lo, hi) =
-                    ((v as isize - r).max(0) as usize, (v as isize + r).min(height as isize - 1) as usize);
+                let (lo, hi) = (v.saturating_sub(r), (v + r).min(height - 1));
                 let centre = &depth[v * width..(v + 1) * width];
                 sw.fill(0.0);
                 sd.fill(0.0);
                 for q in lo..=hi {
-                    let ws = self.spatial[q + self.radius - v];
-                    let src = &scratch[q * width..(q + 1) * width];
-                    for (((a, b), &d), &c) in sw.iter_mut().zip(sd.iter_mut()).zip(src).zip(centre) {
-                        let w = ws * self.range_weight(d - c, d);
-                        *a += w;
-                        *b += w * d;
-                    }
+                    self.tap(self.spatial[q + r - v], &scratch[q * width..(q + 1) * width], centre, sw, sd);
                 }
-                for (((o, &c), &a), &b) in row_out.iter_mut().zip(centre).zip(sw.iter()).zip(sd.iter()) {
-                    *o = if c > 0.0 { b / a } else { 0.0 };
-                }
+                finish(centre, sw, sd, row_out);
             },
         );
     }
 
     fn apply_exact(&self, depth: &[f32], width: usize, height: usize, out: &mut [f32]) {
-        let r = self.radius as isize;
-        let k = 2 * self.radius + 1;
-        out.par_chunks_mut(width).enumerate().for_each(|(v, row_out)| {
-            let (vlo, vhi) =
-                ((v as isize - r).max(0) as usize, (v as isize + r).min(height as isize - 1) as usize);
-            for (u, o) in row_out.iter_mut().enumerate() {
-                let c = depth[v * width + u];
-                if c <= 0.0 {
-                    *o = 0.0;
-                    continue;
-                }
-                let (ulo, uhi) =
-                    ((u as isize - r).max(0) as usize, (u as isize + r).min(width as isize - 1) as usize);
-                let (mut sw, mut sd) = (0.0f32, 0.0f32);
-                for q in vlo..=vhi {
-                    let srow = &self.spatial_2d[(q + self.radius - v) * k..];
-                    let drow = &depth[q * width..];
-                    for p in ulo..=uhi {
-                        let d = drow[p];
-                        let w = srow[p + self.radius - u] * self.range_weight(d - c, d);
-                        sw += w;
-                        sd += w * d;
+        let r = self.radius;
+        let n = 2 * r + 1;
+        // As the separable passes: per window tap (dy, dx), one pass along the row of padded depths.
+        out.par_chunks_mut(width).enumerate().for_each_init(
+            || (vec![0.0f32; width + 2 * r], vec![0.0f32; width], vec![0.0f32; width]),
+            |(pad, sw, sd), (v, row_out)| {
+                let centre = &depth[v * width..(v + 1) * width];
+                sw.fill(0.0);
+                sd.fill(0.0);
+                for q in v.saturating_sub(r)..=(v + r).min(height - 1) {
+                    pad[r..r + width].copy_from_slice(&depth[q * width..(q + 1) * width]);
+                    let srow = &self.spatial_2d[(q + r - v) * n..(q + r - v + 1) * n];
+                    for (t, &ws) in srow.iter().enumerate() {
+                        self.tap(ws, &pad[t..t + width], centre, sw, sd);
                     }
                 }
-                *o = sd / sw;
-            }
-        });
+                finish(centre, sw, sd, row_out);
+            },
+        );
     }
 }
 
@@ -171,6 +195,63 @@ mod tests {
                 }
             })
             .collect()
+    }
+
+    /// The 2-D bilateral filter written out directly with `f32::exp`, for reference.
+    fn reference(d: &[f32], w: usize, h: usize, r: usize, sigma_px: f32, sigma_m: f32) -> Vec<f32> {
+        let mut out = vec![0.0; w * h];
+        for v in 0..h {
+            for u in 0..w {
+                let c = d[v * w + u];
+                if c <= 0.0 {
+                    continue;
+                }
+                let (mut sw, mut sd) = (0.0f64, 0.0f64);
+                for q in v.saturating_sub(r)..=(v + r).min(h - 1) {
+                    for p in u.saturating_sub(r)..=(u + r).min(w - 1) {
+                        let x = d[q * w + p];
+                        let diff = x - c;
+                        if x <= 0.0 || diff.abs() >= 3.0 * sigma_m {
+                            continue;
+                        }
+                        let (du, dv) = (p as f32 - u as f32, q as f32 - v as f32);
+                        let ws = (-(du * du + dv * dv) / (2.0 * sigma_px * sigma_px)).exp();
+                        let wr = (-(diff * diff) / (2.0 * sigma_m * sigma_m)).exp();
+                        sw += (ws * wr) as f64;
+                        sd += (ws * wr * x) as f64;
+                    }
+                }
+                out[v * w + u] = (sd / sw) as f32;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn exact_filter_matches_the_direct_formula() {
+        let (w, h) = (50, 37);
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        // A slanted surface with noise, holes and a 5 cm step (inside the 3 σ_r cut, so it is blended).
+        let d: Vec<f32> = (0..w * h)
+            .map(|i| {
+                let (u, v) = (i % w, i / w);
+                if rng.random_bool(0.05) {
+                    0.0
+                } else {
+                    1.2 + 0.002 * u as f32
+                        + 0.001 * v as f32
+                        + if u > 30 { 0.05 } else { 0.0 }
+                        + rng.random_range(-0.005..0.005)
+                }
+            })
+            .collect();
+        let want = reference(&d, w, h, 6, 4.5, 0.03);
+        let f = BilateralFilter::new(6, 4.5, 0.03, true);
+        let (mut s, mut o) = (vec![0.0; w * h], vec![0.0; w * h]);
+        f.apply(&d, w, h, &mut s, &mut o);
+        for (i, (&a, &b)) in want.iter().zip(&o).enumerate() {
+            assert!((a - b).abs() < 2e-6, "pixel {i}: {a} vs {b}");
+        }
     }
 
     #[test]

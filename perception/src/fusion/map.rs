@@ -57,6 +57,8 @@ pub struct SurfelMap {
     /// Per pixel: ElasticFusion's radial weight exp(-γ²/2σ²) and the σ it was made for.
     weights: Vec<f32>,
     weights_sigma: f32,
+    /// Time the last [`SurfelMap::fuse`] spent updating and creating surfels, milliseconds.
+    last_update_ms: f64,
 }
 
 /// What one pixel becomes.
@@ -91,6 +93,12 @@ impl SurfelMap {
     /// True when the map is empty.
     pub fn is_empty(&self) -> bool {
         self.surfels.is_empty()
+    }
+
+    /// Time the last [`SurfelMap::fuse`] spent on the update of matched surfels and on new surfels (the
+    /// rest of it is association), milliseconds.
+    pub fn last_update_ms(&self) -> f64 {
+        self.last_update_ms
     }
 
     /// Number of surfels with confidence at least `threshold`.
@@ -243,6 +251,7 @@ impl SurfelMap {
             })
             .sum();
 
+        let t_update = std::time::Instant::now();
         let radius_growth = 1.1f32;
         let cap = params.label_histogram_cap;
         let meas = &self.meas;
@@ -252,11 +261,13 @@ impl SurfelMap {
             .zip(claims.par_iter())
             .with_min_len(4096)
             .map(|(s, c)| {
-                // Taking the claim also resets it for the next frame.
-                let key = c.swap(u64::MAX, Ordering::Relaxed);
+                // Taking the claim also resets it for the next frame (a plain load first: most surfels are
+                // not claimed, and a swap is a locked read-modify-write).
+                let key = c.load(Ordering::Relaxed);
                 if key == u64::MAX {
                     return 0;
                 }
+                c.store(u64::MAX, Ordering::Relaxed);
                 let i = (key & 0xffff_ffff) as usize;
                 let meas = &meas[i];
                 let c0 = s.confidence;
@@ -317,6 +328,7 @@ impl SurfelMap {
             }
             self.surfels.push(s);
         }
+        self.last_update_ms = t_update.elapsed().as_secs_f64() * 1e3;
         FuseStats { matched, updated, created: self.surfels.len() - before, removed: 0 }
     }
 

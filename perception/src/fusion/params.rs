@@ -89,8 +89,12 @@ pub struct FusionParams {
     pub label_intensity_scale: f32,
     /// Huber threshold of the image residual, in intensity units (labels: ids x scale; grey: 0..1).
     pub image_huber: f32,
-    /// Stop a level's iterations when the update is below this (radians + metres).
+    /// Stop the finest level's iterations when the update is below this (norm of the 6-vector of radians and
+    /// metres).
     pub convergence_eps: f64,
+    /// The same for the two coarse levels, whose result the finer levels refine.
+    #[serde(default = "default_coarse_convergence_eps")]
+    pub coarse_convergence_eps: f64,
     /// Fewest ICP correspondences for a level to be trusted.
     pub min_correspondences: usize,
     /// Confidence above which a surfel is stable (10).
@@ -109,6 +113,10 @@ pub struct FusionParams {
     /// Label histogram total above which all bins are halved, so a surfel whose object really changed can
     /// relabel, while one bad frame cannot flip it.
     pub label_histogram_cap: f32,
+}
+
+fn default_coarse_convergence_eps() -> f64 {
+    FusionParams::default().coarse_convergence_eps
 }
 
 impl Default for FusionParams {
@@ -132,6 +140,7 @@ impl Default for FusionParams {
             label_intensity_scale: 1.0,
             image_huber: 0.5,
             convergence_eps: 1e-5,
+            coarse_convergence_eps: 1e-5,
             min_correspondences: 200,
             confidence_threshold: 10.0,
             unstable_window_frames: 20,

@@ -19,7 +19,7 @@ use super::predict::{grey, PredictedIntensity, Prediction};
 use super::pyramid::MapPyramid;
 use super::register::ColorRegistration;
 use super::surfel::{MAX_LABELS, NO_LABEL};
-use super::tracking::{track, TrackingStats};
+use super::tracking::{track_with, TrackScratch, TrackingStats};
 
 /// The cameras the pipeline is fed by.
 #[derive(Clone, Debug, PartialEq)]
@@ -72,14 +72,20 @@ pub struct StageTimes {
     pub register_ms: f64,
     /// Vertex, normal and intensity maps and their 3-level pyramid.
     pub pyramid_ms: f64,
+    /// Of `pyramid_ms`: the level-0 vertex and normal maps.
+    pub vertex_normal_ms: f64,
     /// Tracking: projective data association and the 6x6 Gauss-Newton steps, all levels.
     pub track_ms: f64,
     /// Fusion: association with the predicted index map, averaging, new surfels.
     pub fuse_ms: f64,
+    /// Of `fuse_ms`: the update of the matched surfels and the new surfels (the rest is association).
+    pub fuse_update_ms: f64,
     /// Clean-up: removal of unstable surfels, merging of duplicates.
     pub cleanup_ms: f64,
     /// Predicted view (surfel splatting and its pyramid) for the next frame.
     pub predict_ms: f64,
+    /// Of `predict_ms`: the pyramid of the predicted view (the rest is splatting).
+    pub predict_pyramid_ms: f64,
     /// Whole frame.
     pub total_ms: f64,
 }
@@ -127,6 +133,7 @@ pub struct Fusion {
     status: Vec<u8>,
     live: MapPyramid,
     prediction: Prediction,
+    track_scratch: TrackScratch,
     map: SurfelMap,
     frame: u32,
     pose: Isometry3<f64>,
@@ -167,6 +174,7 @@ impl Fusion {
         Ok(Self {
             live: MapPyramid::new(&camera),
             prediction: Prediction::new(&camera),
+            track_scratch: TrackScratch::default(),
             params,
             registration,
             filter,
@@ -208,6 +216,12 @@ impl Fusion {
     /// The map.
     pub fn map(&self) -> &SurfelMap {
         &self.map
+    }
+
+    /// Adds surfels to the map as they are (world frame), for benchmarks that need a map of a given size
+    /// and for seeding a map from elsewhere.
+    pub fn extend_map(&mut self, surfels: &[super::surfel::Surfel]) {
+        self.map.extend_from_slice(surfels);
     }
 
     /// The latest `T_world_camera`.
@@ -334,7 +348,10 @@ impl Fusion {
         if p.track_raw_vertices {
             self.live.compute_level0_normals();
             self.live.set_depth(&self.camera, &self.raw_m);
+        } else {
+            self.live.compute_level0_normals();
         }
+        let vertex_normal_ms = ms(t_pyr);
         let intensity = match p.mode {
             TrackingMode::IcpLabel if input.labels.is_some() => {
                 PredictedIntensity::Label(p.label_intensity_scale)
@@ -366,11 +383,7 @@ impl Fusion {
                 };
             });
         }
-        if p.track_raw_vertices {
-            self.live.build_from_level0(intensity != PredictedIntensity::None, false);
-        } else {
-            self.live.build(intensity != PredictedIntensity::None, false);
-        }
+        self.live.build_from_level0(intensity != PredictedIntensity::None, false);
         let pyramid_ms = ms(t_pyr);
 
         // Tracking.
@@ -399,8 +412,14 @@ impl Fusion {
                 if !model_intensity {
                     params.mode = TrackingMode::Icp;
                 }
-                let (t_pred_cur, stats) =
-                    track(&self.camera, &self.live, &self.prediction.maps, &params, t_pred.inverse() * guess);
+                let (t_pred_cur, stats) = track_with(
+                    &mut self.track_scratch,
+                    &self.camera,
+                    &self.live,
+                    &self.prediction.maps,
+                    &params,
+                    t_pred.inverse() * guess,
+                );
                 tracking = Some(stats);
                 t_pred * t_pred_cur
             }
@@ -460,10 +479,13 @@ impl Fusion {
                 filter_ms,
                 register_ms,
                 pyramid_ms,
+                vertex_normal_ms,
                 track_ms,
                 fuse_ms,
+                fuse_update_ms: self.map.last_update_ms(),
                 cleanup_ms,
                 predict_ms,
+                predict_pyramid_ms: self.prediction.pyramid_ms,
                 total_ms: ms(t0),
             },
         })

@@ -73,6 +73,8 @@ pub struct Prediction {
     pub t_world_camera: Isometry3<f64>,
     /// False until the first prediction.
     pub valid: bool,
+    /// Time the last [`Prediction::render`] spent on the pyramid of the view, milliseconds.
+    pub pyramid_ms: f64,
 }
 
 /// Element-wise minimum of `parts` into `out`, by rows in parallel.
@@ -101,6 +103,7 @@ impl Prediction {
             maps: MapPyramid::new(camera),
             t_world_camera: Isometry3::identity(),
             valid: false,
+            pyramid_ms: 0.0,
         }
     }
 
@@ -227,7 +230,9 @@ impl Prediction {
                     };
                 }
             });
+        let t_pyr = std::time::Instant::now();
         self.maps.build_from_level0(intensity != PredictedIntensity::None, true);
+        self.pyramid_ms = t_pyr.elapsed().as_secs_f64() * 1e3;
         self.t_world_camera = *t_world_camera;
         self.valid = true;
     }

@@ -30,6 +30,7 @@ pub struct LevelMaps {
     /// Intensity gradient (d/du, d/dv) per pixel of this level; NaN: invalid. Filled for the model only.
     pub gradient: Vec<[f32; 2]>,
     scratch: Vec<f32>,
+    scratch_w: Vec<f32>,
 }
 
 impl LevelMaps {
@@ -43,6 +44,7 @@ impl LevelMaps {
             intensity: vec![f32::NAN; n],
             gradient: vec![[f32::NAN; 2]; n],
             scratch: vec![f32::NAN; n],
+            scratch_w: vec![0.0; n],
         }
     }
 
@@ -216,38 +218,54 @@ fn downsample(fine: &LevelMaps, coarse: &mut LevelMaps, with_intensity: bool) {
         });
 }
 
-/// 3x3 binomial smoothing of the intensity (invalid pixels stay invalid and give no weight).
+/// 3x3 binomial smoothing of the intensity (invalid pixels stay invalid and give no weight). The kernel
+/// (1 2 1)ᵀ(1 2 1) is separable and so is its validity-masked version: a row pass sums weighted values and
+/// weights, a column pass sums those and divides.
 fn smooth_intensity(level: &mut LevelMaps) {
     let (w, h) = (level.width, level.height);
-    let LevelMaps { intensity, scratch, .. } = level;
-    scratch.copy_from_slice(intensity);
-    let src = &*scratch;
+    let LevelMaps { intensity, scratch, scratch_w, .. } = level;
+    // Rows: masked weighted sums of the three horizontal neighbours (outside the image: no weight).
+    scratch.par_chunks_mut(w).zip(scratch_w.par_chunks_mut(w)).enumerate().for_each(|(v, (sa, sw))| {
+        let row = &intensity[v * w..(v + 1) * w];
+        let val = |u: usize| if row[u].is_finite() { (row[u], 1.0f32) } else { (0.0, 0.0) };
+        for u in 0..w {
+            let (mut a, mut m) = val(u);
+            a *= 2.0;
+            m *= 2.0;
+            if u > 0 {
+                let (x, k) = val(u - 1);
+                a += x;
+                m += k;
+            }
+            if u + 1 < w {
+                let (x, k) = val(u + 1);
+                a += x;
+                m += k;
+            }
+            sa[u] = a;
+            sw[u] = m;
+        }
+    });
+    let (sa, sw) = (&*scratch, &*scratch_w);
     intensity.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
-        for (u, out) in row.iter_mut().enumerate() {
-            let c = src[v * w + u];
-            if !c.is_finite() {
+        let at = |q: usize| (&sa[q * w..(q + 1) * w], &sw[q * w..(q + 1) * w]);
+        let (ca, cw) = at(v);
+        let up = (v > 0).then(|| at(v - 1));
+        let down = (v + 1 < h).then(|| at(v + 1));
+        for u in 0..w {
+            if !row[u].is_finite() {
                 continue;
             }
-            let (mut s, mut sw) = (0.0f32, 0.0f32);
-            for dv in -1i32..=1 {
-                let y = v as i32 + dv;
-                if y < 0 || y >= h as i32 {
-                    continue;
-                }
-                for du in -1i32..=1 {
-                    let x = u as i32 + du;
-                    if x < 0 || x >= w as i32 {
-                        continue;
-                    }
-                    let a = src[y as usize * w + x as usize];
-                    if a.is_finite() {
-                        let wt = ((2 - dv.abs()) * (2 - du.abs())) as f32;
-                        s += wt * a;
-                        sw += wt;
-                    }
-                }
+            let (mut a, mut m) = (2.0 * ca[u], 2.0 * cw[u]);
+            if let Some((xa, xw)) = up {
+                a += xa[u];
+                m += xw[u];
             }
-            *out = s / sw;
+            if let Some((xa, xw)) = down {
+                a += xa[u];
+                m += xw[u];
+            }
+            row[u] = a / m;
         }
     });
 }

@@ -145,18 +145,53 @@ fn bilinear(level: &LevelMaps, x: f32, y: f32) -> Option<(f32, [f32; 2])> {
     Some((s, g))
 }
 
+/// A live point of one level, camera frame: vertex (metres), unit normal, image intensity (NaN: none).
+#[derive(Clone, Copy, Debug, Default)]
+struct LivePoint {
+    v: [f32; 3],
+    n: [f32; 3],
+    a: f32,
+}
+
+/// Live points per accumulation chunk: fixed, so the sums (chunk by chunk, in order) do not depend on the
+/// number of threads; small enough that the f32 chunk sums keep ~6 digits.
+const POINTS_PER_CHUNK: usize = 1024;
+
+/// Buffers of [`track_with`], reused from frame to frame.
+#[derive(Debug, Default)]
+pub struct TrackScratch {
+    points: Vec<LivePoint>,
+    sums: Vec<(RowNormal, RowNormal)>,
+}
+
+/// The valid live points of a level (vertex and normal both valid), every `stride`-th pixel of every
+/// `stride`-th row with the columns staggered from row to row so the sample is not a fixed sub-grid; gathered
+/// once per level so the Gauss-Newton iterations run over a dense list.
+fn gather_points(live: &LevelMaps, stride: usize, out: &mut Vec<LivePoint>) {
+    out.clear();
+    let w = live.width;
+    for v in (0..live.height).step_by(stride) {
+        for u in ((v / stride) % stride..w).step_by(stride) {
+            let i = v * w + u;
+            let (vl, nl) = (live.vertex[i], live.normal[i]);
+            if vl[2] > 0.0 && is_valid_normal(nl) {
+                out.push(LivePoint { v: vl, n: nl, a: live.intensity[i] });
+            }
+        }
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn accumulate(
     camera: &FusionCamera,
-    live: &LevelMaps,
+    points: &[LivePoint],
     model: &LevelMaps,
     level: usize,
     t: &Rigid32,
     params: &FusionParams,
     use_image: bool,
-    rows: &mut Vec<(RowNormal, RowNormal)>,
+    sums: &mut Vec<(RowNormal, RowNormal)>,
 ) -> (Normal, Normal) {
-    let w = live.width;
     let max_d2 = params.icp_max_distance_m * params.icp_max_distance_m;
     let cos_max = params.icp_max_angle_rad.cos();
     let (lfx, lfy) = (camera.levels[level].fx, camera.levels[level].fy);
@@ -164,25 +199,12 @@ fn accumulate(
     // Robust weights only at full resolution: at the coarse levels the misalignment itself is larger than
     // the threshold and Huber weights would slow convergence down.
     let icp_huber = if level == 0 { params.icp_huber_m } else { f32::INFINITY };
-    // The finest level may take every `stride`-th pixel of every `stride`-th row (against the full-resolution
-    // model): the coarse levels have done the large motion, and a quarter of 640x480 still gives ~10^5
-    // correspondences, while a full level 0 would cost more than the whole frame budget on two cores.
-    let stride = if level == 0 { params.level0_stride.max(1) } else { 1 };
-    live.vertex
-        .par_chunks(w)
-        .zip(live.normal.par_chunks(w))
-        .enumerate()
-        .step_by(stride)
-        .map(|(v, (vrow, nrow))| {
+    points
+        .par_chunks(POINTS_PER_CHUNK)
+        .map(|chunk| {
             let (mut icp, mut img) = (RowNormal::default(), RowNormal::default());
-            // Staggered columns from row to row so the sample is not a fixed sub-grid.
-            for u in ((v / stride) % stride..w).step_by(stride) {
-                let vl = vrow[u];
-                let nl = nrow[u];
-                if vl[2] <= 0.0 || !is_valid_normal(nl) {
-                    continue;
-                }
-                let p = t.apply(vl);
+            for lp in chunk {
+                let p = t.apply(lp.v);
                 let Some(px0) = camera.project(p) else { continue };
                 let px = FusionCamera::to_level(px0, level);
                 let Some(j) = nearest_pixel(px, model.width, model.height) else { continue };
@@ -192,18 +214,14 @@ fn accumulate(
                     continue;
                 }
                 let d = sub(p, q);
-                if dot(d, d) > max_d2 || dot(t.rotate(nl), nq) < cos_max {
+                if dot(d, d) > max_d2 || dot(t.rotate(lp.n), nq) < cos_max {
                     continue;
                 }
                 let r = dot(nq, d);
                 let c = cross(p, nq);
                 let wr = if r.abs() <= icp_huber { 1.0 } else { icp_huber / r.abs() };
                 icp.add([c[0], c[1], c[2], nq[0], nq[1], nq[2]], r, wr);
-                if !use_image {
-                    continue;
-                }
-                let a_live = live.intensity[v * w + u];
-                if !a_live.is_finite() {
+                if !use_image || !lp.a.is_finite() {
                     continue;
                 }
                 let Some((a_model, g)) = bilinear(model, px[0], px[1]) else { continue };
@@ -214,16 +232,16 @@ fn accumulate(
                 let iz = 1.0 / p[2];
                 let gw =
                     [g[0] * lfx * iz, g[1] * lfy * iz, -(g[0] * lfx * p[0] + g[1] * lfy * p[1]) * iz * iz];
-                let ri = a_model - a_live;
+                let ri = a_model - lp.a;
                 let wt = if ri.abs() <= huber { 1.0 } else { huber / ri.abs() };
                 let c = cross(p, gw);
                 img.add([c[0], c[1], c[2], gw[0], gw[1], gw[2]], ri, wt);
             }
             (icp, img)
         })
-        .collect_into_vec(rows);
-    // Summed in row order, so the result does not depend on how rayon split the work.
-    rows.iter()
+        .collect_into_vec(sums);
+    // Summed in chunk order, so the result does not depend on how rayon split the work.
+    sums.iter()
         .fold((Normal::default(), Normal::default()), |a, b| (a.0.merge_row(&b.0), a.1.merge_row(&b.1)))
 }
 
@@ -235,10 +253,22 @@ pub fn track(
     params: &FusionParams,
     init: Isometry3<f64>,
 ) -> (Isometry3<f64>, TrackingStats) {
+    track_with(&mut TrackScratch::default(), camera, live, model, params, init)
+}
+
+/// [`track`] with buffers kept by the caller between frames.
+pub fn track_with(
+    scratch: &mut TrackScratch,
+    camera: &FusionCamera,
+    live: &MapPyramid,
+    model: &MapPyramid,
+    params: &FusionParams,
+    init: Isometry3<f64>,
+) -> (Isometry3<f64>, TrackingStats) {
     let use_image = matches!(params.mode, TrackingMode::IcpRgb | TrackingMode::IcpLabel);
     let w2 = (params.icp_weight as f64).powi(2);
     let mut t = init;
-    let mut rows = Vec::with_capacity(live.levels[0].height);
+    let TrackScratch { points, sums } = scratch;
     let mut stats = TrackingStats {
         iterations: 0,
         icp_correspondences: 0,
@@ -248,16 +278,25 @@ pub fn track(
     };
     for level in (0..PYRAMID_LEVELS).rev() {
         let min_corr = (params.min_correspondences >> (2 * level)).max(12);
+        // The finest level may take every `stride`-th pixel of every `stride`-th row (against the
+        // full-resolution model): the coarse levels have done the large motion, and a quarter of 640x480
+        // still gives ~10^5 correspondences, while a full level 0 would cost more than the whole frame budget
+        // on two cores.
+        let stride = if level == 0 { params.level0_stride.max(1) } else { 1 };
+        if params.iterations[level] > 0 {
+            gather_points(&live.levels[level], stride, points);
+        }
+        let eps = if level == 0 { params.convergence_eps } else { params.coarse_convergence_eps };
         for _ in 0..params.iterations[level] {
             let (icp, img) = accumulate(
                 camera,
-                &live.levels[level],
+                points,
                 &model.levels[level],
                 level,
                 &Rigid32::from_isometry(&t),
                 params,
                 use_image,
-                &mut rows,
+                sums,
             );
             stats.iterations += 1;
             if level == 0 {
@@ -291,7 +330,7 @@ pub fn track(
             if level == 0 {
                 stats.converged = true;
             }
-            if delta.norm() < params.convergence_eps {
+            if delta.norm() < eps {
                 break;
             }
         }

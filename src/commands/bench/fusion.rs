@@ -45,6 +45,11 @@ pub struct FusionBenchArgs {
     /// Also time the exact 2-D 13x13 bilateral filter and full-resolution level-0 tracking.
     #[arg(long)]
     pub variants: bool,
+    /// Map sizes (surfels) to time after each run, the map padded with copies of its stable surfels placed
+    /// out of view (the rest of a larger room) and the last 30 frames replayed (comma separated; `0` for
+    /// none).
+    #[arg(long, value_delimiter = ',', default_values_t = [100_000usize, 200_000, 300_000])]
+    pub map_sizes: Vec<usize>,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -120,6 +125,7 @@ pub fn run(args: &FusionBenchArgs) -> anyhow::Result<()> {
         exact_filter: args.variants,
         full_level0: args.variants,
         base: FusionParams { init, ..FusionParams::default() },
+        padded_sizes: args.map_sizes.iter().copied().filter(|&n| n > 0).collect(),
     };
     let nearest = |p: &nalgebra::Point3<f64>| truth.nearest(p);
     let runs = run_bench(&seq, &opts, Some(&nearest))?;
