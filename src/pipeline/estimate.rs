@@ -13,7 +13,7 @@ use image::GrayImage;
 use nalgebra::Isometry3;
 use perception::calibration::Calibration;
 use perception::candidates::CandidateParams;
-use perception::cloud::{crop_label, DepthParams, DepthProjector, PointCloud};
+use perception::cloud::{crop_label, main_part, DepthParams, DepthProjector, MainPartParams, PointCloud};
 use perception::registration::{ObjectModel, PoseEstimate, SegIcp, SegIcpParams};
 use robots::models::system;
 use robots::sensor::{Frame, JointState};
@@ -109,6 +109,10 @@ impl Method {
         }
     }
 }
+
+/// Voxel side of the connectivity that splits an object's crop into parts, metres (parts more than about
+/// 5 cm apart separate).
+pub const CROP_CLUSTER_CELL_M: f64 = 0.015;
 
 /// The objects perception registers (their symmetries come from [`ObjectModel::for_kind`]).
 pub const TRACKED_OBJECTS: [ObjectKind; 3] = [ObjectKind::Engine, ObjectKind::Funnel, ObjectKind::OilBottle];
@@ -266,7 +270,13 @@ impl Perceiver {
         previous: Option<&PoseEstimate>,
     ) -> ObjectEstimate {
         let t0 = Instant::now();
-        let crop = crop_label(cloud, model.class.id());
+        // Far patches the segmentation gave this label (clutter, edge smears) would drag the crop's centroid,
+        // every candidate's initial translation, off the object: keep the crop's main part, with the model's
+        // own size (never a truth) deciding how far a split-off piece may lie.
+        let crop = main_part(
+            &crop_label(cloud, model.class.id()),
+            &MainPartParams { cell_m: CROP_CLUSTER_CELL_M, object_radius_m: 2.0 * model.mesh().radius() },
+        );
         let crop_points = crop.len();
         let result = self.segicp.estimate(&crop, model, previous);
         let ms = t0.elapsed().as_secs_f64() * 1e3;

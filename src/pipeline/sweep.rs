@@ -12,7 +12,7 @@ use image::GrayImage;
 use nalgebra::{Isometry3, Point3};
 use perception::cloud::PointCloud;
 use perception::fusion::io::{map_to_cloud, REGISTRATION_MIN_CONFIDENCE};
-use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
+use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup, TrackingMode};
 use perception::segmentation::{Backend, CnnSegmenter};
 use robots::sensor::{Frame, FrameTruth};
 use serde::{Deserialize, Serialize};
@@ -53,11 +53,26 @@ pub struct SweepFrame {
     pub times: StageTimes,
 }
 
-/// The fusion settings of a head sweep: head-kinematics priors for tracking, and a confidence threshold of 4
+/// The fusion settings of a head sweep: point-to-plane ICP tracking started from the head kinematics' absolute
+/// camera pose (the robot's joint state through the calibrated mounting), and a confidence threshold of 4
 /// observations instead of ElasticFusion's 10, because a sweep of tens of frames sees each object in fewer
 /// frames than a 30 Hz stream would.
+///
+/// Chosen by measurement (`dsr exp1 --scenes 3 --frames 50`, CNN labels, calibrated camera, 388 scored
+/// object-frames, SegICP-DSR success / mean translation error over successes): ICP + label term from the
+/// kinematic motion (ElasticFusion's odometry chaining) 93.3 % / 8.4 mm; ICP + label from the absolute prior
+/// 92.3 % / 8.1 mm; ICP alone from the absolute prior 93.8 % / 1.1 mm; no tracking (kinematics only)
+/// 93.8 % / 0.9 mm. With the CNN's labels (IoU ~0.8) the label term pulls the map off by about 5 mm: it aligns
+/// label edges that the CNN draws a few pixels off the geometry. Chaining relative motions adds drift that
+/// the absolute prior does not. ICP still corrects the kinematic pose each frame (the label-term tracker stays
+/// available: [`TrackingMode::IcpLabel`]).
 pub fn sweep_fusion_params() -> FusionParams {
-    FusionParams { init: InitMode::PriorMotion, confidence_threshold: 4.0, ..FusionParams::default() }
+    FusionParams {
+        mode: TrackingMode::Icp,
+        init: InitMode::PriorAbsolute,
+        confidence_threshold: 4.0,
+        ..FusionParams::default()
+    }
 }
 
 /// One independent look: its own surfel map and its own pruning priors (the previous frame's estimates).
@@ -163,7 +178,6 @@ impl Sweep {
         times.fuse_ms = ms(t);
 
         let t = Instant::now();
-        // Young maps have few confident surfels: ramp the confidence gate up to the threshold.
         let min_conf = REGISTRATION_MIN_CONFIDENCE;
         let map_cloud =
             map_to_cloud(self.fusion.map(), min_conf, None, report.t_world_camera * Point3::origin());

@@ -1,6 +1,7 @@
 //! Point clouds: depth images to points registered into the RGB camera, crops by label, down-sampling,
 //! outlier removal and PLY export.
 
+mod cluster;
 mod crop;
 mod depth;
 mod error;
@@ -8,6 +9,7 @@ mod outliers;
 mod ply;
 mod voxel;
 
+pub use cluster::{euclidean_clusters, main_part, MainPartParams};
 pub use crop::{crop_label, split_by_label, LabelCrops};
 pub use depth::{DepthParams, DepthProjector, NanPolicy};
 pub use error::CloudError;

@@ -14,7 +14,7 @@ use anyhow::Context;
 use clap::Args;
 use nalgebra::Isometry3;
 use perception::fusion::io::{map_to_cloud, REGISTRATION_MIN_CONFIDENCE};
-use perception::fusion::{FrameInput, Fusion, FusionParams, InitMode, SensorSetup};
+use perception::fusion::{FrameInput, Fusion, SensorSetup};
 use perception::segmentation::CnnSegmenter;
 use scenes::Scene;
 use serde::Serialize;
@@ -23,6 +23,7 @@ use sim::physics::{PhysicsParams, PhysicsWorld};
 
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CameraBelief, LabelSource, ObjectEstimate, Perceiver};
+use crate::pipeline::sweep::sweep_fusion_params;
 
 /// Arguments of `dsr bench pipeline`.
 #[derive(Debug, Args)]
@@ -125,8 +126,8 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
     let t0 = Instant::now();
     let perceiver = Perceiver::with_camera(&camera, LabelSource::Cnn, session.inst.robot.t_world_base)?;
     let candidates_ms = ms_since(t0);
-    let fusion_params =
-        FusionParams { init: InitMode::PriorMotion, confidence_threshold: 4.0, ..FusionParams::default() };
+    // The same fusion settings as the robot's looks (demo, experiments).
+    let fusion_params = sweep_fusion_params();
     let mut fusion = Fusion::new(&SensorSetup::kinect(&perceiver.rig), fusion_params.clone())?;
     let head = session.head_poses();
     let n_obj = perceiver.models.len();

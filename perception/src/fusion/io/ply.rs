@@ -57,13 +57,17 @@ pub fn write_surfels_ply_file(
     write_surfels_ply(surfels, min_confidence, std::io::BufWriter::new(file)).map_err(FusionError::io(path))
 }
 
-/// Confidence a surfel needs to enter the cloud that registration runs on: about one full-weight observation.
+/// Confidence a surfel needs to enter the cloud that registration runs on: none, every surfel the map holds.
 ///
-/// Not ElasticFusion's stability threshold: an object seen in only a few frames of a head sweep, near the
-/// image edge where the radial weight is small, never becomes "stable", and with the stability threshold its
-/// crop shrinks to a few dozen points (the demo's funnel: 5348 surfels, 136 stable). Measured on the demo
-/// (`dsr demo --calibration oracle`, seed 0): funnel SegICP-DSR 20% → 96.7% success, oil bottle 76.7% → 93.3%.
-pub const REGISTRATION_MIN_CONFIDENCE: f32 = 1.0;
+/// Not ElasticFusion's stability threshold, nor one full-weight observation: a surfel's first observation has
+/// the radial weight exp(-γ²/2σ²) < 1, so after the first frame (and for an object seen only near the image
+/// edge for several frames) a gate of 1 leaves an empty crop, and the stability threshold shrinks the demo's
+/// funnel to 136 of 5348 surfels. Spurious surfels are bounded anyway: unstable ones are removed after the
+/// map's time window, and the crop's main-part filter and robust ICP weights handle the rest. Measured with
+/// `dsr exp1 --scenes 3 --frames 50` (CNN labels, calibrated camera, ICP tracking from the kinematic pose,
+/// 388 scored object-frames): SegICP-DSR success 93.8 % with a gate of 1 (every failure an empty or tiny crop
+/// in the first frames), 96.1 % with 0.5, 97.4 % with none, at the same mean error (1.1-1.2 mm).
+pub const REGISTRATION_MIN_CONFIDENCE: f32 = 0.0;
 
 /// The map's surfels with confidence ≥ `min_confidence` (and, with `label`, only that label) as a world-frame
 /// [`PointCloud`] with normals and labels, seen from `origin` with +z up.
