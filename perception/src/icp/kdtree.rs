@@ -9,7 +9,9 @@
 //! Layout: the points are permuted so that every subtree is a contiguous range; a node covering `[a, b)` splits
 //! at `m = a + (b - a) / 2` on the axis of largest extent, with the left range's coordinates <= the split value
 //! <= the right range's. Nodes are stored in heap order (children `2k + 1`, `2k + 2`), so the tree needs only
-//! one split value and axis per node and no pointers.
+//! one split value and axis per node and no pointers. Each node also keeps its split cell, so that a query can
+//! start at a hinted leaf (last ICP iteration's answer) and climb only as far as the ball of its best distance
+//! leaves the cell ([`KdTree3::nearest_hinted`]); descents prune with the incremental cell distance.
 
 /// Points per leaf (scanned linearly).
 const LEAF: usize = 8;
@@ -23,11 +25,36 @@ struct Node {
 /// The tree. Indices returned are positions in the slice it was built from.
 #[derive(Clone, Debug)]
 pub(crate) struct KdTree3 {
-    /// Points in tree order.
-    pts: Vec<[f64; 3]>,
+    /// Coordinates in tree order, one array per axis (leaf scans read them as contiguous runs).
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    zs: Vec<f64>,
     /// Original index of each point in tree order.
     ids: Vec<u32>,
     nodes: Vec<Node>,
+    /// Bounding box of all points (lower, upper corner): the root cell, for the first distance bound.
+    lo: [f64; 3],
+    hi: [f64; 3],
+    /// Every node's range of tree positions and split cell (the region its splits bound; unbounded sides
+    /// infinite), in heap order, leaves included.
+    cells: Vec<Cell>,
+    /// The leaf (heap index) holding each tree position.
+    leaf_of: Vec<u32>,
+}
+
+/// A node's tree positions `a..b` and split cell `lo..hi`.
+#[derive(Clone, Copy, Debug)]
+struct Cell {
+    a: u32,
+    b: u32,
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+impl Default for Cell {
+    fn default() -> Self {
+        Self { a: 0, b: 0, lo: [f64::NEG_INFINITY; 3], hi: [f64::INFINITY; 3] }
+    }
 }
 
 impl KdTree3 {
@@ -35,9 +62,32 @@ impl KdTree3 {
     pub(crate) fn new(points: &[[f64; 3]]) -> Self {
         let mut order: Vec<u32> = (0..points.len() as u32).collect();
         let mut nodes = Vec::new();
-        build(points, &mut order, 0, &mut nodes);
-        let pts = order.iter().map(|&i| points[i as usize]).collect();
-        Self { pts, ids: order, nodes }
+        let mut cells = Vec::new();
+        let root = Cell { b: points.len() as u32, ..Cell::default() };
+        build(points, &mut order, 0, root, &mut nodes, &mut cells);
+        let mut leaf_of = vec![0u32; points.len()];
+        for (k, c) in cells.iter().enumerate() {
+            if c.b - c.a <= LEAF as u32 && (k == 0 || c.b > c.a) {
+                for slot in &mut leaf_of[c.a as usize..c.b as usize] {
+                    *slot = k as u32;
+                }
+            }
+        }
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for p in points {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let axis = |a: usize| order.iter().map(|&i| points[i as usize][a]).collect::<Vec<f64>>();
+        Self { xs: axis(0), ys: axis(1), zs: axis(2), ids: order, nodes, lo, hi, cells, leaf_of }
+    }
+
+    /// The original index of every tree position: a spatially coherent order of the points (each subtree is a
+    /// contiguous run), good for visiting them as queries.
+    pub(crate) fn order(&self) -> &[u32] {
+        &self.ids
     }
 
     /// Index of and squared distance to the nearest point whose squared distance is at most `max_d2`, or `None`.
@@ -52,16 +102,77 @@ impl KdTree3 {
     /// the search to a small ball. The result is the same nearest distance.
     #[inline]
     pub(crate) fn nearest_from(&self, q: &[f64; 3], start: (usize, f64)) -> Option<(usize, f64)> {
-        let mut best = start;
-        self.search(0, 0, self.pts.len(), q, &mut best);
-        (best.0 != usize::MAX).then_some(best)
+        if self.ids.is_empty() {
+            return (start.0 != usize::MAX).then_some(start);
+        }
+        // Leaves accept strictly closer points only; a point exactly at the gate still counts when nothing was
+        // found yet, so the bound starts just above the gate then.
+        let (mut bi, mut bd) = match start.0 {
+            usize::MAX => (u32::MAX, start.1.next_up()),
+            _ => (u32::MAX - 1, start.1),
+        };
+        // Distance from q to the root cell, per axis and squared sum: subtrees whose cell is farther than the
+        // best distance are never entered (the incremental cell distance of Arya & Mount).
+        let mut off = [0.0; 3];
+        let mut rd = 0.0;
+        for a in 0..3 {
+            let d = (self.lo[a] - q[a]).max(0.0).max(q[a] - self.hi[a]);
+            off[a] = d;
+            rd += d * d;
+        }
+        if rd < bd {
+            self.search(0, 0, self.ids.len(), q, &mut off, rd, &mut bi, &mut bd);
+        }
+        match bi {
+            u32::MAX => None,
+            i if i == u32::MAX - 1 => Some(start),
+            i => Some((self.ids[i as usize] as usize, bd)),
+        }
     }
 
-    /// Descent to the query's leaf only (no backtracking): a near, not always the nearest, point within
-    /// `max_d2`.
+    /// Exact nearest point within `sqrt(max_d2)`, searched bottom-up from the leaf of tree position `*hint`
+    /// (from an earlier call for a nearby query, e.g. the same source point in the last ICP iteration; any
+    /// value `>= len` starts from the query's own leaf). Scans that leaf, then climbs: at each level it stops
+    /// once the ball of the best distance lies inside the node's split cell (no point outside can be closer),
+    /// else it searches the sibling subtree. With a good hint most queries end after one leaf scan. `*hint` is
+    /// set to the tree position found (`u32::MAX`: none). Same distance as [`KdTree3::nearest_within`].
     #[inline]
-    pub(crate) fn nearest_approx_within(&self, q: &[f64; 3], max_d2: f64) -> Option<(usize, f64)> {
-        let (mut k, mut a, mut b) = (0usize, 0usize, self.pts.len());
+    pub(crate) fn nearest_hinted(&self, q: &[f64; 3], max_d2: f64, hint: &mut u32) -> Option<(usize, f64)> {
+        let n = self.ids.len();
+        if n == 0 {
+            *hint = u32::MAX;
+            return None;
+        }
+        let mut node = match self.leaf_of.get(*hint as usize) {
+            Some(&leaf) => leaf as usize,
+            None => self.leaf_of_query(q),
+        };
+        let (mut bi, mut bd) = (u32::MAX, max_d2.next_up());
+        let c = self.cells[node];
+        self.scan(c.a as usize, c.b as usize, q, &mut bi, &mut bd);
+        while node != 0 && !ball_inside(q, bd, &self.cells[node]) {
+            let sib = if node % 2 == 1 { node + 1 } else { node - 1 };
+            let s = self.cells[sib];
+            let mut off = [0.0; 3];
+            let mut rd = 0.0;
+            for a in 0..3 {
+                let d = (s.lo[a] - q[a]).max(0.0).max(q[a] - s.hi[a]);
+                off[a] = d;
+                rd += d * d;
+            }
+            if rd < bd {
+                self.search(sib, s.a as usize, s.b as usize, q, &mut off, rd, &mut bi, &mut bd);
+            }
+            node = (node - 1) / 2;
+        }
+        *hint = bi;
+        (bi != u32::MAX).then(|| (self.ids[bi as usize] as usize, bd))
+    }
+
+    /// Heap index of the leaf whose cell holds `q`.
+    #[inline]
+    fn leaf_of_query(&self, q: &[f64; 3]) -> usize {
+        let (mut k, mut a, mut b) = (0usize, 0usize, self.ids.len());
         while b - a > LEAF {
             let node = self.nodes[k];
             let m = a + (b - a) / 2;
@@ -73,45 +184,171 @@ impl KdTree3 {
                 k = 2 * k + 2;
             }
         }
-        let mut best = (usize::MAX, max_d2);
-        self.scan(a, b, q, &mut best);
-        (best.0 != usize::MAX).then_some(best)
+        k
     }
 
-    #[inline(always)]
-    fn scan(&self, a: usize, b: usize, q: &[f64; 3], best: &mut (usize, f64)) {
-        for (k, p) in self.pts[a..b].iter().enumerate() {
-            let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
-            let d = dx * dx + dy * dy + dz * dz;
-            if d < best.1 || (d == best.1 && best.0 == usize::MAX) {
-                *best = (self.ids[a + k] as usize, d);
+    /// Descent to the query's leaf only (no backtracking): a near, not always the nearest, point within
+    /// `max_d2`.
+    #[inline]
+    pub(crate) fn nearest_approx_within(&self, q: &[f64; 3], max_d2: f64) -> Option<(usize, f64)> {
+        if self.ids.is_empty() {
+            return None;
+        }
+        let (mut k, mut a, mut b) = (0usize, 0usize, self.ids.len());
+        while b - a > LEAF {
+            let node = self.nodes[k];
+            let m = a + (b - a) / 2;
+            if q[node.axis as usize] < node.split {
+                b = m;
+                k = 2 * k + 1;
+            } else {
+                a = m;
+                k = 2 * k + 2;
             }
+        }
+        let (mut bi, mut bd) = (u32::MAX, max_d2.next_up());
+        self.scan(a, b, q, &mut bi, &mut bd);
+        (bi != u32::MAX).then(|| (self.ids[bi as usize] as usize, bd))
+    }
+
+    /// The closest point of tree positions `a..b` if strictly closer than `bd`: updates `bi` (tree position)
+    /// and `bd`. The first of equally close points wins.
+    #[inline(always)]
+    fn scan(&self, a: usize, b: usize, q: &[f64; 3], bi: &mut u32, bd: &mut f64) {
+        let (xs, ys, zs) = (&self.xs[a..b], &self.ys[a..b], &self.zs[a..b]);
+        let (mut best_i, mut best_d) = (usize::MAX, *bd);
+        for i in 0..xs.len() {
+            let (dx, dy, dz) = (xs[i] - q[0], ys[i] - q[1], zs[i] - q[2]);
+            let d = dx * dx + dy * dy + dz * dz;
+            if d < best_d {
+                best_d = d;
+                best_i = i;
+            }
+        }
+        if best_i != usize::MAX {
+            *bd = best_d;
+            *bi = (a + best_i) as u32;
         }
     }
 
-    fn search(&self, k: usize, a: usize, b: usize, q: &[f64; 3], best: &mut (usize, f64)) {
+    #[allow(clippy::too_many_arguments)]
+    fn search(
+        &self,
+        k: usize,
+        a: usize,
+        b: usize,
+        q: &[f64; 3],
+        off: &mut [f64; 3],
+        rd: f64,
+        bi: &mut u32,
+        bd: &mut f64,
+    ) {
         if b - a <= LEAF {
-            self.scan(a, b, q, best);
+            self.scan(a, b, q, bi, bd);
             return;
         }
         let node = self.nodes[k];
+        let ax = node.axis as usize;
         let m = a + (b - a) / 2;
-        let diff = q[node.axis as usize] - node.split;
-        if diff < 0.0 {
-            self.search(2 * k + 1, a, m, q, best);
-            if diff * diff <= best.1 {
-                self.search(2 * k + 2, m, b, q, best);
-            }
+        let diff = q[ax] - node.split;
+        let ((nk, na, nb), (fk, fa, fb)) = if diff < 0.0 {
+            ((2 * k + 1, a, m), (2 * k + 2, m, b))
         } else {
-            self.search(2 * k + 2, m, b, q, best);
-            if diff * diff <= best.1 {
-                self.search(2 * k + 1, a, m, q, best);
+            ((2 * k + 2, m, b), (2 * k + 1, a, m))
+        };
+        self.search(nk, na, nb, q, off, rd, bi, bd);
+        // The far cell: q's distance along this axis becomes its distance to the split plane.
+        let old = off[ax];
+        let far = rd - old * old + diff * diff;
+        if far < *bd {
+            off[ax] = diff;
+            self.search(fk, fa, fb, q, off, far, bi, bd);
+            off[ax] = old;
+        }
+    }
+
+    /// The up to `k` nearest points within `sqrt(max_d2)` of `q`, as (squared distance, index) sorted by
+    /// distance, written to `out` (cleared first). Exact; ties broken by tree order.
+    pub(crate) fn k_nearest_within(&self, q: &[f64; 3], k: usize, max_d2: f64, out: &mut Vec<(f64, u32)>) {
+        out.clear();
+        if k == 0 {
+            return;
+        }
+        self.search_k(0, 0, self.ids.len(), q, k, max_d2, out);
+    }
+
+    /// The current k-th distance bound: the gate until `out` holds `k` points.
+    #[inline(always)]
+    fn bound(out: &[(f64, u32)], k: usize, max_d2: f64) -> f64 {
+        if out.len() < k {
+            max_d2
+        } else {
+            out[k - 1].0
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn search_k(
+        &self,
+        node: usize,
+        a: usize,
+        b: usize,
+        q: &[f64; 3],
+        k: usize,
+        max_d2: f64,
+        out: &mut Vec<(f64, u32)>,
+    ) {
+        if b - a <= LEAF {
+            for i in 0..b - a {
+                let (dx, dy, dz) = (self.xs[a + i] - q[0], self.ys[a + i] - q[1], self.zs[a + i] - q[2]);
+                let d = dx * dx + dy * dy + dz * dz;
+                if d <= Self::bound(out, k, max_d2) && (out.len() < k || d < out[k - 1].0) {
+                    // Sorted insert into a list of at most k (k is small: tens).
+                    let at = out.partition_point(|e| e.0 <= d);
+                    if out.len() == k {
+                        out.pop();
+                    }
+                    out.insert(at, (d, self.ids[a + i]));
+                }
             }
+            return;
+        }
+        let n = self.nodes[node];
+        let m = a + (b - a) / 2;
+        let diff = q[n.axis as usize] - n.split;
+        let (near, far) = if diff < 0.0 {
+            ((2 * node + 1, a, m), (2 * node + 2, m, b))
+        } else {
+            ((2 * node + 2, m, b), (2 * node + 1, a, m))
+        };
+        self.search_k(near.0, near.1, near.2, q, k, max_d2, out);
+        if diff * diff <= Self::bound(out, k, max_d2) {
+            self.search_k(far.0, far.1, far.2, q, k, max_d2, out);
         }
     }
 }
 
-fn build(points: &[[f64; 3]], order: &mut [u32], k: usize, nodes: &mut Vec<Node>) {
+/// True when the ball of squared radius `d2` about `q` lies inside `c`'s split cell.
+#[inline(always)]
+fn ball_inside(q: &[f64; 3], d2: f64, c: &Cell) -> bool {
+    (0..3).all(|a| {
+        let (l, h) = (q[a] - c.lo[a], c.hi[a] - q[a]);
+        l >= 0.0 && h >= 0.0 && l * l >= d2 && h * h >= d2
+    })
+}
+
+fn build(
+    points: &[[f64; 3]],
+    order: &mut [u32],
+    k: usize,
+    cell: Cell,
+    nodes: &mut Vec<Node>,
+    cells: &mut Vec<Cell>,
+) {
+    if cells.len() <= k {
+        cells.resize(k + 1, Cell::default());
+    }
+    cells[k] = cell;
     if order.len() <= LEAF {
         return;
     }
@@ -136,9 +373,14 @@ fn build(points: &[[f64; 3]], order: &mut [u32], k: usize, nodes: &mut Vec<Node>
         nodes.resize(k + 1, Node::default());
     }
     nodes[k] = Node { split, axis: axis as u8 };
-    let (left, right) = order.split_at_mut(m);
-    build(points, left, 2 * k + 1, nodes);
-    build(points, right, 2 * k + 2, nodes);
+    let mid = cell.a + m as u32;
+    let mut left = Cell { b: mid, ..cell };
+    left.hi[axis] = split;
+    let mut right = Cell { a: mid, ..cell };
+    right.lo[axis] = split;
+    let (l, r) = order.split_at_mut(m);
+    build(points, l, 2 * k + 1, left, nodes, cells);
+    build(points, r, 2 * k + 2, right, nodes, cells);
 }
 
 #[cfg(test)]
@@ -152,6 +394,75 @@ mod tests {
             .map(|a| (a[0] - q[0]).powi(2) + (a[1] - q[1]).powi(2) + (a[2] - q[2]).powi(2))
             .filter(|&d| d <= max_d2)
             .min_by(f64::total_cmp)
+    }
+
+    #[test]
+    fn k_nearest_within_matches_brute_force() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut pts: Vec<[f64; 3]> = (0..4000)
+            .map(|_| [rng.random::<f64>() * 0.2, rng.random::<f64>() * 0.2, rng.random::<f64>() * 0.02])
+            .collect();
+        pts.extend_from_within(0..300);
+        let tree = KdTree3::new(&pts);
+        let mut out = Vec::new();
+        for _ in 0..500 {
+            let q = [rng.random::<f64>() * 0.2, rng.random::<f64>() * 0.2, rng.random::<f64>() * 0.02];
+            for (k, r) in [(1usize, 0.01f64), (30, 0.01), (30, 0.003), (7, f64::INFINITY)] {
+                tree.k_nearest_within(&q, k, r * r, &mut out);
+                let mut want: Vec<f64> = pts
+                    .iter()
+                    .map(|a| (a[0] - q[0]).powi(2) + (a[1] - q[1]).powi(2) + (a[2] - q[2]).powi(2))
+                    .filter(|&d| d <= r * r)
+                    .collect();
+                want.sort_by(f64::total_cmp);
+                want.truncate(k);
+                assert_eq!(out.iter().map(|e| e.0).collect::<Vec<_>>(), want, "k {k} r {r}");
+                for &(d, i) in &out {
+                    let p = pts[i as usize];
+                    assert_eq!((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2), d);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn hinted_bottom_up_queries_match_brute_force_from_any_hint() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut pts: Vec<[f64; 3]> = (0..5000)
+            .map(|_| {
+                let (u, v): (f64, f64) =
+                    (rng.random::<f64>() * std::f64::consts::TAU, rng.random::<f64>() * std::f64::consts::PI);
+                [0.1 * v.sin() * u.cos(), 0.1 * v.sin() * u.sin(), 0.1 * v.cos()]
+            })
+            .collect();
+        pts.extend((0..900).map(|i| [0.25, (i % 30) as f64 * 0.002, (i / 30) as f64 * 0.002]));
+        pts.extend_from_within(0..400);
+        let tree = KdTree3::new(&pts);
+        for trial in 0..4000 {
+            let q = [
+                rng.random::<f64>() * 0.4 - 0.13,
+                rng.random::<f64>() * 0.26 - 0.13,
+                rng.random::<f64>() * 0.26 - 0.13,
+            ];
+            let max_d2 = [1e-4, 4e-4, 1e-6, f64::INFINITY][trial % 4];
+            let want = brute(&pts, &q, max_d2);
+            // No hint, a random hint, and the answer's own position as the hint.
+            let mut hints = vec![u32::MAX, rng.random_range(0..pts.len() as u32)];
+            let mut h = u32::MAX;
+            tree.nearest_hinted(&q, max_d2, &mut h);
+            hints.push(h);
+            for mut h in hints {
+                let got = tree.nearest_hinted(&q, max_d2, &mut h);
+                assert_eq!(got.map(|g| g.1), want, "query {q:?} gate {max_d2}");
+                if let Some((i, d)) = got {
+                    let p = pts[i];
+                    assert_eq!((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2), d);
+                    assert_eq!(tree.ids[h as usize] as usize, i);
+                } else {
+                    assert_eq!(h, u32::MAX);
+                }
+            }
+        }
     }
 
     #[test]

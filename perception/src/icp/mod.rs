@@ -2,7 +2,7 @@
 //! correspondences with a distance gate, trimming and robust weights, multi-stage schedules.
 
 mod error;
-mod kdtree;
+pub(crate) mod kdtree;
 mod params;
 mod solve;
 mod target;

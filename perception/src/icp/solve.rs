@@ -12,6 +12,44 @@ use rayon::prelude::*;
 /// can exceed the pass itself (SegICP's fine stage, ~2.5k points, ran 2-4x slower split than whole).
 const PAR_MIN: usize = 8192;
 
+/// Sources of at least this many points are reordered along a Morton curve before ICP (below, the sort costs
+/// more than it saves).
+const MORTON_MIN: usize = 4096;
+
+/// Spreads the low 21 bits of `v` to every third bit.
+#[inline]
+fn spread3(v: u64) -> u64 {
+    let mut x = v & 0x1f_ffff;
+    x = (x | x << 32) & 0x001f_0000_0000_ffff;
+    x = (x | x << 16) & 0x001f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x
+}
+
+/// `points` in Morton order of their positions quantised to 2^21 steps over their bounding box (ties by index:
+/// deterministic).
+fn morton_sorted(points: &[Point3<f64>]) -> Vec<Point3<f64>> {
+    let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+    for p in points {
+        lo = lo.inf(&p.coords);
+        hi = hi.sup(&p.coords);
+    }
+    let scale = (hi - lo).map(|e| if e > 0.0 { 2_097_151.0 / e } else { 0.0 });
+    let mut keys: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let c = (p.coords - lo).component_mul(&scale);
+            let k = spread3(c.x as u64) | spread3(c.y as u64) << 1 | spread3(c.z as u64) << 2;
+            (k, i as u32)
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.iter().map(|&(_, i)| points[i as usize]).collect()
+}
+
 /// Inlier statistics of a pose, over the source points.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Evaluation {
@@ -220,7 +258,8 @@ impl Sums {
 }
 
 /// One pass without trimming: nearest neighbours and the step's sums together. `hints` holds each source
-/// point's correspondence from the previous pass (`u32::MAX`: none) and is updated; it bounds the exact search.
+/// point's search hint from the previous pass (see [`IcpTarget::nearest_within_hinted`]; `u32::MAX`: none) and
+/// is updated.
 fn fused_pass(
     source: &[Point3<f64>],
     target: &IcpTarget,
@@ -239,9 +278,8 @@ fn fused_pass(
             let hit = if params.approximate_nearest {
                 target.nearest_approx_within(&p, max_d2)
             } else {
-                target.nearest_within_hinted(&p, max_d2, *hint)
+                target.nearest_within_hinted(&p, max_d2, hint)
             };
-            *hint = hit.map_or(u32::MAX, |(j, _)| j as u32);
             if let Some((j, d2)) = hit {
                 acc.inliers += 1;
                 acc.sum_d2 += d2;
@@ -319,6 +357,16 @@ fn icp_in_pool(
     params: &IcpParams,
 ) -> Result<IcpResult, IcpError> {
     check(source, target, params)?;
+    // Large sources are visited in Morton (Z-curve) order: consecutive queries then fall in the same kd-tree
+    // leaves, so the search's branches predict and its cache lines stay hot (ICP 1.4-1.7x faster on the peers'
+    // randomly ordered 14k and 150k clouds). The result does not depend on the order beyond summation rounding.
+    let sorted;
+    let source = if source.len() >= MORTON_MIN && source.len() <= u32::MAX as usize {
+        sorted = morton_sorted(source);
+        &sorted[..]
+    } else {
+        source
+    };
     let centroid_source =
         Point3::from(source.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / source.len() as f64);
     let mut t = *init_t_target_source;

@@ -84,24 +84,18 @@ impl IcpTarget {
         self.tree.nearest_within(&[p.x, p.y, p.z], max_d2)
     }
 
-    /// [`IcpTarget::nearest_within`] with a hint: `hint` is a target index believed close to `p` (the previous
-    /// ICP iteration's correspondence; `u32::MAX` for none). Its distance bounds the search, which makes it
-    /// several times cheaper once the pose has nearly converged; the distance found is the same.
+    /// [`IcpTarget::nearest_within`] with a search hint: `hint` is this call's state for one query stream (e.g.
+    /// one source point across ICP iterations; start with `u32::MAX`), updated to where this answer was found.
+    /// A close hint makes the search start at that answer's kd-tree leaf and often end there, cheaper than a
+    /// search from the root; the distance found is the same.
     #[inline]
-    pub fn nearest_within_hinted(&self, p: &Point3<f64>, max_d2: f64, hint: u32) -> Option<(usize, f64)> {
-        let q = [p.x, p.y, p.z];
-        let start = match self.points.get(hint as usize) {
-            Some(h) => {
-                let d = (h - p).norm_squared();
-                if d <= max_d2 {
-                    (hint as usize, d)
-                } else {
-                    (usize::MAX, max_d2)
-                }
-            }
-            None => (usize::MAX, max_d2),
-        };
-        self.tree.nearest_from(&q, start)
+    pub fn nearest_within_hinted(
+        &self,
+        p: &Point3<f64>,
+        max_d2: f64,
+        hint: &mut u32,
+    ) -> Option<(usize, f64)> {
+        self.tree.nearest_hinted(&[p.x, p.y, p.z], max_d2, hint)
     }
 
     /// Approximate nearest target point (kd-tree descent to one leaf, no backtracking): index and squared
