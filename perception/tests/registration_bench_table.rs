@@ -9,7 +9,7 @@ fn print_the_registration_benchmark_table() {
     let trials = std::env::var("BENCH_TRIALS").ok().and_then(|v| v.parse().ok()).unwrap_or(5);
     let t = run_icp_bench(&IcpBenchParams { trials, frames: trials, ..Default::default() }).unwrap();
     println!("{}", t.to_markdown());
-    assert_eq!(t.rows.len(), 8);
+    assert_eq!(t.rows.len(), 10);
 }
 
 /// Times our ICP on the first trial of each case (the clouds `dsr bench icp --open3d` hands to Open3D) and

@@ -13,7 +13,7 @@ use super::{ObjectModel, PoseEstimate, RegistrationError, SegIcp, StageTimings, 
 use crate::candidates::{
     look_at_rotation, render_visible, sample_surface, CandidateParams, PreparedMesh, ViewCamera,
 };
-use crate::cloud::{write_ply_file, PointCloud};
+use crate::cloud::{estimate_normals, write_ply_file, NormalParams, PointCloud};
 use crate::icp::{icp, IcpError, IcpMethod, IcpParams, IcpResult, IcpTarget, RobustKernel};
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -161,6 +161,10 @@ const O3D_20K_P2PLANE_MS: f64 = 43.0;
 const O3D_20K_P2P_MS: f64 = 138.1;
 const O3D_150K_P2PLANE_MS: f64 = 279.8;
 const O3D_150K_P2P_MS: f64 = 884.7;
+const O3D_CAND_150K_P2PLANE_MS: f64 = 80.1;
+const O3D_CAND_150K_P2P_MS: f64 = 114.7;
+/// Open3D's normal estimation on the 150k scene (radius 1 cm, 30 neighbours).
+const O3D_150K_NORMALS_MS: f64 = 453.4;
 
 fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     loop {
@@ -190,6 +194,24 @@ fn gaussian(rng: &mut ChaCha8Rng, sigma: f64) -> f64 {
 
 /// Scene points: `points` moved by `t`, 1 mm noise, the 70 % below a random plane kept.
 fn make_scene(points: &[Point3<f64>], t: &Isometry3<f64>, rng: &mut ChaCha8Rng) -> Vec<Point3<f64>> {
+    make_scene_seen(points, t, rng).0
+}
+
+/// The 70 % of `points` with the smallest projection on `dir` (the side a viewer along `dir` sees).
+fn keep_seen(points: &[Point3<f64>], dir: &Vector3<f64>) -> Vec<usize> {
+    let proj: Vec<f64> = points.iter().map(|p| p.coords.dot(dir)).collect();
+    let mut sorted = proj.clone();
+    let k = ((sorted.len() as f64 * 0.7) as usize).min(sorted.len() - 1);
+    let (_, &mut limit, _) = sorted.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+    (0..points.len()).filter(|&i| proj[i] <= limit).collect()
+}
+
+/// [`make_scene`] and the viewing direction of its crop.
+fn make_scene_seen(
+    points: &[Point3<f64>],
+    t: &Isometry3<f64>,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<Point3<f64>>, Vector3<f64>) {
     let moved: Vec<Point3<f64>> = points
         .iter()
         .map(|p| {
@@ -198,13 +220,7 @@ fn make_scene(points: &[Point3<f64>], t: &Isometry3<f64>, rng: &mut ChaCha8Rng) 
         })
         .collect();
     let dir = random_unit(rng);
-    let mut proj: Vec<f64> = moved.iter().map(|p| p.coords.dot(&dir)).collect();
-    let mut sorted = proj.clone();
-    let k = ((sorted.len() as f64 * 0.7) as usize).min(sorted.len() - 1);
-    let (_, &mut limit, _) = sorted.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
-    let keep: Vec<Point3<f64>> =
-        moved.iter().zip(proj.iter_mut()).filter(|(_, d)| **d <= limit).map(|(p, _)| *p).collect();
-    keep
+    (keep_seen(&moved, &dir).into_iter().map(|i| moved[i]).collect(), dir)
 }
 
 fn err(t: &Isometry3<f64>, truth: &Isometry3<f64>) -> (f64, f64) {
@@ -237,7 +253,8 @@ pub struct IcpCase {
     pub source: Vec<Point3<f64>>,
     /// Target points.
     pub target_points: Vec<Point3<f64>>,
-    /// Target unit normals.
+    /// Target unit normals; empty when the target is a raw scene whose normals point-to-plane must estimate
+    /// first ([`estimate_normals`], radius 1 cm, at most 30 neighbours, as the peers), inside the timed call.
     pub target_normals: Vec<Vector3<f64>>,
     /// Initial `t_target_source`.
     pub init: Isometry3<f64>,
@@ -289,6 +306,31 @@ pub fn case_150k_scene(
     }
 }
 
+/// Peer protocol, `5k candidate -> 150k scene` (SegICP's direction on a dense scene): trial `i`. The source is
+/// the side of the 5k-point model seen at the initial (identity) pose, the 70 % cut by the scene's own viewing
+/// plane (as `bench_icp.py`), the target the 150k-point scene *without* normals: point-to-plane estimates them
+/// inside the timed call, as Open3D must.
+pub fn case_candidate_to_150k_scene(
+    part: &PreparedMesh,
+    model: &(Vec<Point3<f64>>, Vec<Vector3<f64>>),
+    rng: &mut ChaCha8Rng,
+    seed: u64,
+    i: usize,
+) -> IcpCase {
+    let truth_scene = random_pose(rng, 5.0, 0.02);
+    let (pts, _) = sample_surface(part, (150_000.0f64 / 0.7).round() as usize, seed ^ (2000 + i as u64));
+    let (mut target, dir) = make_scene_seen(&pts, &truth_scene, rng);
+    target.truncate(150_000);
+    let source = keep_seen(&model.0, &dir).into_iter().map(|k| model.0[k]).collect();
+    IcpCase {
+        source,
+        target_points: target,
+        target_normals: vec![],
+        init: Isometry3::identity(),
+        truth: truth_scene,
+    }
+}
+
 /// `20k crop vs candidate`: a noisy engine view (at most 20k points) against the engine's surface visible at
 /// the true pose (2 mm spacing), starting 5° / 2 cm off.
 pub fn case_crop_vs_candidate(model: &ObjectModel, mesh: &PreparedMesh, rng: &mut ChaCha8Rng) -> IcpCase {
@@ -316,7 +358,7 @@ pub fn case_file_stem(case: &str) -> String {
     case.replace(" -> ", "_to_").replace(' ', "_")
 }
 
-/// Writes `t` as `<dir>/<stem>_source.ply`, `<stem>_target.ply` (with normals) and `<stem>_init.txt`, the
+/// Writes `t` as `<dir>/<stem>_source.ply`, `<stem>_target.ply` (with normals, when the case has them) and `<stem>_init.txt`, the
 /// inputs of the peers' `icp_on_ply.py`.
 pub fn export_case(dir: &Path, case: &str, t: &IcpCase) -> Result<ExportedCase, RegistrationError> {
     let case = &case_file_stem(case);
@@ -334,7 +376,7 @@ pub fn export_case(dir: &Path, case: &str, t: &IcpCase) -> Result<ExportedCase, 
         .map_err(|e| io(crate::cloud::CloudError::Io { path: dir.display().to_string(), source: e }))?;
     write_ply_file(&PointCloud::from_points(t.source.clone()), &files.source).map_err(io)?;
     let target = PointCloud {
-        normals: Some(t.target_normals.clone()),
+        normals: (!t.target_normals.is_empty()).then(|| t.target_normals.clone()),
         ..PointCloud::from_points(t.target_points.clone())
     };
     write_ply_file(&target, &files.target).map_err(io)?;
@@ -366,10 +408,24 @@ pub fn peer_icp_params(method: IcpMethod) -> IcpParams {
 }
 
 /// One registration of `case` with the peer parameters of `method`, timed the way Open3D is: the target's
-/// kd-tree is built inside the call. Returns (milliseconds, result).
+/// kd-tree is built inside the call; so are the target's normals when point-to-plane needs them and the case
+/// has none (Open3D's time for those is its `estimate_normals` plus its ICP). Returns (milliseconds, result).
 pub fn register_case(case: &IcpCase, method: IcpMethod) -> Result<(f64, IcpResult), IcpError> {
     let t0 = Instant::now();
-    let target = IcpTarget::new(case.target_points.clone(), Some(case.target_normals.clone()))?;
+    let normals = if !case.target_normals.is_empty() {
+        case.target_normals.clone()
+    } else if method == IcpMethod::PointToPlane {
+        let cloud = PointCloud::from_points(case.target_points.clone());
+        estimate_normals(&cloud, &NormalParams::default()).map_err(|e| IcpError::InvalidParameter {
+            name: "target normals",
+            value: 0.0,
+            why: Box::leak(e.to_string().into_boxed_str()),
+        })?
+    } else {
+        vec![]
+    };
+    let normals = (!normals.is_empty()).then_some(normals);
+    let target = IcpTarget::new(case.target_points.clone(), normals)?;
     let r = icp(&case.source, &target, &case.init, &peer_icp_params(method))?;
     Ok((t0.elapsed().as_secs_f64() * 1e3, r))
 }
@@ -475,6 +531,9 @@ pub struct IcpBenchCases {
     pub crop_vs_candidate: Vec<IcpCase>,
     /// `150k scene -> 5k model` (peer part): 150k scene points after the crop -> 5k-point model.
     pub scene_150k: Vec<IcpCase>,
+    /// `5k candidate -> 150k scene` (peer part): the model's side seen at the start -> the 150k-point scene,
+    /// whose normals point-to-plane estimates inside the call.
+    pub candidate_to_scene_150k: Vec<IcpCase>,
     /// The engine model with its cached candidates.
     pub engine: ObjectModel,
     /// Wall time of building `engine` (mesh preparation + rendering every candidate + their kd-trees), ms.
@@ -488,7 +547,7 @@ pub type IcpVariant = (IcpMethod, Option<f64>);
 
 /// Case names with the ICP variants timed on them and Open3D's RESULTS.md figure for each (when the peers have
 /// the same protocol and sizes).
-pub const ICP_CASES: [(&str, [IcpVariant; 2]); 3] = [
+pub const ICP_CASES: [(&str, [IcpVariant; 2]); 4] = [
     (
         "20k resampled",
         [
@@ -502,6 +561,13 @@ pub const ICP_CASES: [(&str, [IcpVariant; 2]); 3] = [
         [
             (IcpMethod::PointToPlane, Some(O3D_150K_P2PLANE_MS)),
             (IcpMethod::PointToPoint, Some(O3D_150K_P2P_MS)),
+        ],
+    ),
+    (
+        "5k candidate -> 150k scene",
+        [
+            (IcpMethod::PointToPlane, Some(O3D_CAND_150K_P2PLANE_MS + O3D_150K_NORMALS_MS)),
+            (IcpMethod::PointToPoint, Some(O3D_CAND_150K_P2P_MS)),
         ],
     ),
 ];
@@ -533,8 +599,18 @@ impl IcpBenchCases {
             (0..trials).map(|_| case_crop_vs_candidate(&engine, &mesh, &mut rng)).collect();
         let m5 = sample_surface(&part, 5_000, seed ^ 2);
         let scene_150k = (0..trials).map(|i| case_150k_scene(&part, &m5, &mut rng, seed, i)).collect();
+        let candidate_to_scene_150k =
+            (0..trials).map(|i| case_candidate_to_150k_scene(&part, &m5, &mut rng, seed, i)).collect();
         let frames = (0..frames.max(1)).map(|_| synthetic_engine_crop(&mut rng, &mesh)).collect();
-        Ok(Self { resampled_20k, crop_vs_candidate, scene_150k, engine, engine_build_ms, frames })
+        Ok(Self {
+            resampled_20k,
+            crop_vs_candidate,
+            scene_150k,
+            candidate_to_scene_150k,
+            engine,
+            engine_build_ms,
+            frames,
+        })
     }
 
     /// The trials of the case named `name` (one of [`ICP_CASES`]).
@@ -543,6 +619,7 @@ impl IcpBenchCases {
             "20k resampled" => Some(&self.resampled_20k),
             "20k crop vs candidate" => Some(&self.crop_vs_candidate),
             "150k scene -> 5k model" => Some(&self.scene_150k),
+            "5k candidate -> 150k scene" => Some(&self.candidate_to_scene_150k),
             _ => None,
         }
     }
@@ -563,9 +640,9 @@ pub fn median_timings(all: &[StageTimings]) -> StageTimings {
     }
 }
 
-/// Runs every case and returns the table. The two peer-protocol cases use [`peer_part_mesh`], the others the
+/// Runs every case and returns the table. The three peer-protocol cases use [`peer_part_mesh`], the other the
 /// engine ([`IcpBenchCases`] describes them; Open3D's figures: 43.0 / 138.1 ms for `20k resampled`, 279.8 /
-/// 884.7 ms for `150k scene -> 5k model`). Then the full SegICP estimate on synthetic engine views, cold and
+/// 884.7 ms for `150k scene -> 5k model`, 80.1 + 453.4 (normals) / 114.7 ms for `5k candidate -> 150k scene`). Then the full SegICP estimate on synthetic engine views, cold and
 /// warm-started from the previous estimate (the truth nudged by 1 mm / 0.5°, as from the last frame of a slow
 /// sequence), run alternately frame by frame so that machine load hits both alike.
 pub fn run_icp_bench(params: &IcpBenchParams) -> Result<IcpBenchTable, RegistrationError> {

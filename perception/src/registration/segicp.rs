@@ -41,11 +41,15 @@ pub struct PruneParams {
     pub accept_ratio: f64,
     /// Lowest score the relative test accepts.
     pub accept_floor: f64,
+    /// Refine the previous estimate with the last fine ICP stage only (it starts next to the optimum, so the
+    /// wide first stages only repeat work); false runs every fine stage, as for a coarse hypothesis.
+    pub warm_last_stage_only: bool,
 }
 
 impl Default for PruneParams {
     /// Enabled, 40°, 0.10 m, refine 1 coarse hypothesis besides the previous estimate; early exit at a score of
-    /// 0.85, or 97 % of an estimated previous score (not below 0.5).
+    /// 0.85, or 97 % of an estimated previous score (not below 0.5); the previous estimate refined with the last
+    /// fine stage only.
     fn default() -> Self {
         Self {
             enabled: true,
@@ -55,6 +59,7 @@ impl Default for PruneParams {
             accept_score: 0.85,
             accept_ratio: 0.97,
             accept_floor: 0.5,
+            warm_last_stage_only: true,
         }
     }
 }
@@ -284,7 +289,13 @@ impl SegIcp {
                 score: 0.0,
                 iterations: 0,
             };
-            let (r, t) = self.refine(&h, object, &fine_src, &fine_scene, &viewpoint).map_err(icp_err)?;
+            let stages = if p.prune.warm_last_stage_only {
+                &p.fine[p.fine.len().saturating_sub(1)..]
+            } else {
+                &p.fine[..]
+            };
+            let (r, t) =
+                self.refine(&h, object, &fine_src, &fine_scene, &viewpoint, stages).map_err(icp_err)?;
             times.add(&t);
             warm_ms = ms(t0);
             if let Some(r) = r {
@@ -412,7 +423,7 @@ impl SegIcp {
         let mut refined: Vec<Refined> = Vec::with_capacity(refine.len() + 1);
         for (r, t) in refine
             .par_iter()
-            .map(|h| self.refine(h, object, &fine_src, &fine_scene, &viewpoint))
+            .map(|h| self.refine(h, object, &fine_src, &fine_scene, &viewpoint, &p.fine))
             .collect::<Result<Vec<_>, _>>()
             .map_err(icp_err)?
         {
@@ -444,7 +455,8 @@ impl SegIcp {
         Ok(finish(object, best, runner_up, diag, timings))
     }
 
-    /// Render-at-pose + fine ICP rounds, then the selection metric. `None` when the model is not visible.
+    /// Render-at-pose + fine ICP rounds, then the selection metric. `None` when the model is not visible. The
+    /// first round runs `first_stages`, later rounds the last fine stage.
     fn refine(
         &self,
         h: &Hypothesis,
@@ -452,6 +464,7 @@ impl SegIcp {
         fine_src: &[Point3<f64>],
         fine_scene: &IcpTarget,
         viewpoint: &Viewpoint,
+        first_stages: &[IcpParams],
     ) -> Result<(Option<Refined>, RefineTimes), crate::icp::IcpError> {
         let p = &self.params;
         let mut times = RefineTimes::default();
@@ -459,7 +472,7 @@ impl SegIcp {
         let mut iterations = h.iterations;
         let mut last = None;
         for round in 0..p.fine_rounds.max(1) {
-            let stages = if round == 0 { &p.fine[..] } else { &p.fine[p.fine.len().saturating_sub(1)..] };
+            let stages = if round == 0 { first_stages } else { &p.fine[p.fine.len().saturating_sub(1)..] };
             let t0 = Instant::now();
             let surface = object.render_from(&t, viewpoint, p.refine_spacing_m);
             times.render_ms += ms(t0);

@@ -5,8 +5,9 @@
 //! - SegICP on a rendered Kinect1 head sweep of the default scene (ORACLE labels and calibration: it measures
 //!   registration alone): per-stage timings (crop, candidates built vs cached, coarse ICP, refinement,
 //!   selection), and the pruned (warm-started from the previous frame) vs unpruned ratio on the same frames;
-//! - with `--open3d`, Open3D's `registration_icp` on the very same clouds (exported as PLY), run alternately
-//!   with ours round after round, and the ratios of the medians.
+//! - when the peers' venv is found (or with `--open3d`, which requires it), Open3D's `registration_icp` on the
+//!   very same clouds (exported as PLY), run alternately with ours round after round, and the median of the
+//!   per-round ratios.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -43,9 +44,13 @@ pub struct IcpBenchArgs {
     /// Seed of every random choice (cases, scene noise).
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
-    /// Run Open3D (the peers' `icp_on_ply.py`) on the same clouds, alternating with ours.
-    #[arg(long)]
+    /// Require Open3D (the peers' `icp_on_ply.py`) on the same clouds, alternating with ours: an error when
+    /// the peers are missing. Without it, the side-by-side runs whenever the peers' venv is found.
+    #[arg(long, conflicts_with = "no_open3d")]
     pub open3d: bool,
+    /// Skip the Open3D side-by-side even when the peers' venv is found.
+    #[arg(long)]
+    pub no_open3d: bool,
     /// Python of the peers' venv; default: $PEERS_HOME/.venv, <peers>/.venv, ~/.cache/segicp-peers/.venv.
     #[arg(long)]
     pub peer_python: Option<PathBuf>,
@@ -116,7 +121,8 @@ pub struct PeerRow {
     pub points: (usize, usize),
     /// Ours: median over rounds of each round's median, ms.
     pub ours_ms: f64,
-    /// Open3D: the same, ms.
+    /// Open3D: the same, ms (point-to-plane on a target without normals: plus its `estimate_normals`, as ours
+    /// includes its own).
     pub open3d_ms: f64,
     /// Median over rounds of Open3D ms / ours ms (> 1: ours faster).
     pub speedup: f64,
@@ -202,11 +208,17 @@ pub fn rendered_sequence(n: usize, seed: u64) -> anyhow::Result<SequenceReport> 
             let e = est.estimate(&crop, &model, previous)?;
             Ok((t0.elapsed().as_secs_f64() * 1e3, e))
         };
+        // The previous estimate (kept in the world frame) carried into this frame by the head's motion, as the
+        // pipeline does from the joint state; the camera poses are the true ones (ORACLE calibration).
+        let t_world_rgb = truth.t_world_rgb;
+        let here = prev
+            .as_ref()
+            .map(|p| PoseEstimate { t_cloud_object: t_world_rgb.inverse() * p.t_cloud_object, ..p.clone() });
         let ((tc, cold), (tw, warm)) = if i % 2 == 0 {
             let c = run(None)?;
-            (c, run(prev.as_ref())?)
+            (c, run(here.as_ref())?)
         } else {
-            let w = run(prev.as_ref())?;
+            let w = run(here.as_ref())?;
             (run(None)?, w)
         };
         crop_ms.push(c_ms);
@@ -225,7 +237,7 @@ pub fn rendered_sequence(n: usize, seed: u64) -> anyhow::Result<SequenceReport> 
             out.0.push(err.translation_mm);
             out.1.push(err.rotation_deg);
         }
-        prev = Some(warm);
+        prev = Some(PoseEstimate { t_cloud_object: t_world_rgb * warm.t_cloud_object, ..warm });
     }
     let k = cold_ms.len();
     anyhow::ensure!(k > 0, "the engine was never in view in {n} frames");
@@ -233,7 +245,8 @@ pub fn rendered_sequence(n: usize, seed: u64) -> anyhow::Result<SequenceReport> 
     let single = |est: &[f64]| median(crop_ms.iter().zip(est).map(|(a, b)| a + b).collect());
     Ok(SequenceReport {
         setup: format!(
-            "oil_change seed {seed}, {n}-frame head sweep, noisy Kinect1; ORACLE labels and calibration"
+            "oil_change seed {seed}, {n}-frame head sweep, noisy Kinect1; ORACLE labels and calibration (the warm \
+             start's previous estimate is carried into each frame by the true head motion)"
         ),
         frames: k,
         crop_points: median(points),
@@ -347,12 +360,18 @@ fn side_by_side(
             let v: serde_json::Value = serde_json::from_slice(&out.stdout)
                 .with_context(|| format!("parsing icp_on_ply.py output for {name}"))?;
             version = v["open3d"].as_str().map(str::to_string);
+            // The script estimates the target's normals once when the PLY has none; point-to-plane needs them,
+            // so its time counts them (ours estimates them inside `register_case`).
+            let normals_ms = v["target_normals_ms"].as_f64().unwrap_or(0.0);
             for (k, &(method, _)) in methods.iter().enumerate() {
                 let key = match method {
                     IcpMethod::PointToPlane => "point_to_plane",
                     IcpMethod::PointToPoint => "point_to_point",
                 };
-                let ms = v[key]["median_ms"].as_f64().context("icp_on_ply.py: no median_ms")?;
+                let mut ms = v[key]["median_ms"].as_f64().context("icp_on_ply.py: no median_ms")?;
+                if method == IcpMethod::PointToPlane {
+                    ms += normals_ms;
+                }
                 theirs[k].push(ms);
                 last_theirs[k] = matrix_pose(&v[key]["transformation"]);
             }
@@ -383,8 +402,10 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
             "--open3d: no peers found (icp_on_ply.py in ../shared/peers or --peers-dir, and a python with open3d: \
              --peer-python, $PEERS_HOME/.venv, or ~/.cache/segicp-peers/.venv from ../shared/peers/setup.sh)",
         )?)
-    } else {
+    } else if args.no_open3d {
         None
+    } else {
+        find_peers(args)
     };
     let table = run_icp_bench(&IcpBenchParams {
         trials: args.trials,
@@ -408,8 +429,13 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
     }
     print!("{}", report.table.to_markdown());
     println!(
-        "({} threads; Open3D ms in the table are RESULTS.md figures, not this run)",
-        report.table.threads
+        "({} threads; Open3D ms in the table are RESULTS.md figures, not this run{})",
+        report.table.threads,
+        if report.open3d.is_some() {
+            ": see the side-by-side table below for ratios measured in this run"
+        } else {
+            "; --open3d measures Open3D beside ours on the same clouds"
+        }
     );
     if let Some(s) = &report.sequence {
         println!("\nSegICP on rendered frames: {}", s.setup);
@@ -460,7 +486,8 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
     }
     if let Some(rows) = &report.open3d {
         println!(
-            "\nOpen3D {} side by side on the same clouds ({} rounds x {} registrations each, alternating):",
+            "\nOpen3D {} side by side on the same clouds ({} rounds x {} registrations each, alternating; target \
+             normals estimated inside the point-to-plane time where the case has none):",
             report.open3d_version.as_deref().unwrap_or("?"),
             args.rounds,
             args.repeat
