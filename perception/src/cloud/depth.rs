@@ -3,12 +3,8 @@
 use super::{CloudError, PointCloud, Viewpoint};
 use image::{GrayImage, ImageBuffer, Luma};
 use nalgebra::{Isometry3, Point2, Point3, Vector2};
-use rayon::prelude::*;
 use robots::CameraModel;
 use serde::{Deserialize, Serialize};
-
-/// Rays per parallel task when unprojecting a depth image (a few rows).
-const RAY_CHUNK: usize = 4096;
 
 /// What to do with NaN or infinite values in a float depth image.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -179,7 +175,7 @@ impl DepthProjector {
         w: u32,
         labels: Option<&GrayImage>,
         params: &DepthParams,
-        depth_at: impl Fn(usize) -> Result<Option<f64>, CloudError> + Sync,
+        depth_at: impl Fn(usize) -> Result<Option<f64>, CloudError>,
     ) -> Result<PointCloud, CloudError> {
         if !(params.min_depth_m >= 0.0 && params.max_depth_m > params.min_depth_m) {
             return Err(CloudError::InvalidParameter {
@@ -202,33 +198,23 @@ impl DepthProjector {
         let _ = w;
         // Pass 1: points in the RGB frame and the RGB pixel each lands on; a z-buffer per RGB pixel.
         let (rw, rh) = (self.rgb.width() as usize, self.rgb.height() as usize);
-        // Chunks of rays in parallel (the projection with distortion is most of the cost), concatenated in ray
-        // order, so the cloud is the same as a sequential pass.
-        let chunk = |(c, rays): (usize, &[Vector2<f64>])| -> Result<Vec<(Point3<f64>, u32)>, CloudError> {
-            let mut out = Vec::with_capacity(rays.len());
-            for (j, ray) in rays.iter().enumerate() {
-                let Some(z) = depth_at(c * RAY_CHUNK + j)? else { continue };
-                if z < params.min_depth_m || z > params.max_depth_m {
-                    continue;
-                }
-                let p = self.t_rgb_ir * Point3::new(ray.x * z, ray.y * z, z);
-                let Some(px) = self.rgb.project(&p) else { continue };
-                let (u, v) = (px.x.round(), px.y.round());
-                if u < 0.0 || v < 0.0 || u >= rw as f64 || v >= rh as f64 {
-                    continue;
-                }
-                out.push((p, (v as usize * rw + u as usize) as u32));
-            }
-            Ok(out)
-        };
-        let parts: Vec<Vec<(Point3<f64>, u32)>> =
-            self.rays.par_chunks(RAY_CHUNK).enumerate().map(chunk).collect::<Result<_, _>>()?;
         let mut pixel = Vec::with_capacity(self.rays.len() / 2);
         let mut zbuf = vec![f64::INFINITY; rw * rh];
-        for (p, k) in parts.into_iter().flatten() {
-            zbuf[k as usize] = zbuf[k as usize].min(p.z);
+        for (i, ray) in self.rays.iter().enumerate() {
+            let Some(z) = depth_at(i)? else { continue };
+            if z < params.min_depth_m || z > params.max_depth_m {
+                continue;
+            }
+            let p = self.t_rgb_ir * Point3::new(ray.x * z, ray.y * z, z);
+            let Some(px) = self.rgb.project(&p) else { continue };
+            let (u, v) = (px.x.round(), px.y.round());
+            if u < 0.0 || v < 0.0 || u >= rw as f64 || v >= rh as f64 {
+                continue;
+            }
+            let k = v as usize * rw + u as usize;
+            zbuf[k] = zbuf[k].min(p.z);
             points.push(p);
-            pixel.push(k);
+            pixel.push(k as u32);
         }
         // Pass 2: labels, unknown (0) where the RGB camera sees something nearer.
         let raw = labels.as_raw();
