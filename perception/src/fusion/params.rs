@@ -92,7 +92,9 @@ pub struct FusionParams {
     /// Stop the finest level's iterations when the update is below this (norm of the 6-vector of radians and
     /// metres).
     pub convergence_eps: f64,
-    /// The same for the two coarse levels, whose result the finer levels refine.
+    /// The same for the two coarse levels, whose result the finer levels refine (3e-4: 0.3 mm or 0.02°, a
+    /// tenth of a level-1 pixel at 1 m; stops ~30% of the iterations early with no loss of ATE, surface or
+    /// label accuracy in the fusion tests).
     #[serde(default = "default_coarse_convergence_eps")]
     pub coarse_convergence_eps: f64,
     /// Fewest ICP correspondences for a level to be trusted.
@@ -140,7 +142,7 @@ impl Default for FusionParams {
             label_intensity_scale: 1.0,
             image_huber: 0.5,
             convergence_eps: 1e-5,
-            coarse_convergence_eps: 1e-5,
+            coarse_convergence_eps: 3e-4,
             min_correspondences: 200,
             confidence_threshold: 10.0,
             unstable_window_frames: 20,
