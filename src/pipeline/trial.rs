@@ -389,7 +389,8 @@ pub fn funnel_insertion_trial(
         .context("building the physics world")?;
     for (joint, value) in spec.initial_positions.iter_mut() {
         if joint == names::JOINT_GRIPPER {
-            // Each finger's travel: pads 0.2 mm outside the collar's ridges, so the grip takes hold within a
+            // Each finger's travel: pads 0.2 mm outside the collar's flats (the collision collar has
+            // flat faces under the pads, `sim::physics::decompose`), so the grip takes hold within a
             // few milliseconds; from farther out the funnel falls for as long as the pads travel and sits
             // millimetres lower in the hand than planned.
             *value = funnel::FUNNEL_COLLAR_RADIUS_M + FUNNEL_PAD_GAP_M;

@@ -5,8 +5,8 @@
 //!   front of the filler neck), the neck's flared foot below the bore floor (a hull of rings), and the bore
 //!   wall as a ring of boxes whose inner faces are tangent to the 11.5 mm port radius;
 //! - cap: the plug and the knurled grip as two cylinders;
-//! - funnel: the bowl as a thin conical shell of wedges, the collar, taper and spout as solid pieces (their
-//!   outer surfaces are what touches anything);
+//! - funnel: the bowl as a thin conical shell of wedges, the collar (a prism with flats under the pads),
+//!   taper and spout as solid pieces (their outer surfaces are what touches anything);
 //! - table: its top slab; everything else: the hull of its mesh's support points in 64 directions.
 
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -30,13 +30,6 @@ fn revolved_hull(t: &Isometry3<f64>, rings: &[(f64, f64)], segments: usize) -> C
         }
     }
     ConvexPiece::new(*t, ConvexGeometry::Hull { points })
-}
-
-fn cylinder_z(z0: f64, z1: f64, radius: f64) -> ConvexPiece {
-    ConvexPiece::new(
-        Isometry3::translation(0.0, 0.0, 0.5 * (z0 + z1)),
-        ConvexGeometry::Cylinder { radius, half_length: 0.5 * (z1 - z0) },
-    )
 }
 
 /// Convex pieces of an object of `kind`, in the object frame.
@@ -108,6 +101,35 @@ pub fn cap_pieces() -> Vec<ConvexPiece> {
     ]
 }
 
+/// Sides of the funnel collar's collision prism: flat faces 5.1 mm wide.
+pub const FUNNEL_COLLAR_SIDES: usize = 24;
+
+/// The funnel's grasp collar from `z0` to `z1` (m): a [`FUNNEL_COLLAR_SIDES`]-sided prism whose flat faces
+/// touch `radius` (its edges stand 0.17 mm proud) and are centred on the funnel frame's ±x and ±y axes, where
+/// a side grasp's pads close.
+///
+/// A flat rigid pad on a rigid cylinder touches along one line: the manifold holds a few points on that line,
+/// they come and go as the funnel rolls by a hair, and the held funnel pivots between the pads about the pad
+/// normal (insertion trials dropped the funnel tens of millimetres during fast approach moves while the
+/// friction forces sat at the cone's edge). The 2F-85's silicone pads conform to the round collar over a
+/// patch a few millimetres wide (2·√(2·R·δ) ≈ 5.6 mm at R = 19.5 mm and δ = 0.2 mm of compression); a flat
+/// face of that width under each pad gives rapier the patch: a four-point manifold spanning the pad's
+/// 22 mm along the axis and 5 mm across it, with the torsional grip a real pad has.
+fn collar_prism(z0: f64, z1: f64, radius: f64) -> ConvexPiece {
+    let n = FUNNEL_COLLAR_SIDES;
+    let half = std::f64::consts::PI / n as f64;
+    let r_vertex = radius / half.cos();
+    let mut points = Vec::with_capacity(2 * n);
+    for z in [z0, z1] {
+        for i in 0..n {
+            // Vertices half a side off the axes, so faces (not edges) face ±x and ±y.
+            let a = 2.0 * half * i as f64 + half;
+            points.push(Point3::new(r_vertex * a.cos(), r_vertex * a.sin(), z));
+        }
+    }
+    ConvexPiece::new(Isometry3::identity(), ConvexGeometry::Hull { points })
+}
+
 /// The funnel (funnel frame: rim on z = 0, tip up at [`funnel::FUNNEL_HEIGHT_M`]).
 pub fn funnel_pieces() -> Vec<ConvexPiece> {
     let w = funnel::FUNNEL_WALL_M;
@@ -119,7 +141,7 @@ pub fn funnel_pieces() -> Vec<ConvexPiece> {
     // Rim band and bowl as thin shells (inner surface offset inwards by the wall).
     pieces.extend(conical_shell(&id, (0.0, rim - w), (0.008, rim - w), w, FUNNEL_BOWL_SEGMENTS));
     pieces.extend(conical_shell(&id, (0.008, rim - w), (0.078, collar - w), w, FUNNEL_BOWL_SEGMENTS));
-    pieces.push(cylinder_z(0.078, 0.108, collar));
+    pieces.push(collar_prism(0.078, 0.108, collar));
     pieces.push(revolved_hull(&id, &[(collar, 0.108), (0.0105, 0.118)], 48));
     pieces.push(revolved_hull(&id, &[(0.0105, 0.118), (tip, funnel::FUNNEL_HEIGHT_M)], 48));
     pieces
@@ -149,5 +171,25 @@ mod tests {
             assert!(inside(wall), "no wall at angle {k}0°");
         }
         assert!(inside(t_port * Point3::new(0.0, 0.0, -engine::PORT_DEPTH_M - 0.002)), "no bore floor");
+    }
+
+    #[test]
+    fn funnel_collar_has_flats_at_its_radius_under_the_pads() {
+        let collar = &funnel_pieces()[2 * FUNNEL_BOWL_SEGMENTS];
+        let (pose, shape) = collar.to_rapier().unwrap();
+        let r = funnel::FUNNEL_COLLAR_RADIUS_M;
+        let at = |x: f64, y: f64| {
+            let p = super::super::convert::point_to_rapier(&Point3::new(x, y, 0.093));
+            shape.contains_point(&pose, p)
+        };
+        for (ux, uy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+            // On the ±x, ±y axes the surface is a face at the collar radius ...
+            assert!(at(ux * (r - 5e-5), uy * (r - 5e-5)), "face inside the radius at ({ux}, {uy})");
+            assert!(!at(ux * (r + 5e-5), uy * (r + 5e-5)), "face beyond the radius at ({ux}, {uy})");
+            // ... flat across the pad: 2.5 mm to the side it is still at the same distance from the axis.
+            let (tx, ty) = (-uy * 0.0025, ux * 0.0025);
+            assert!(at(ux * (r - 5e-5) + tx, uy * (r - 5e-5) + ty), "not flat at ({ux}, {uy})");
+            assert!(!at(ux * (r + 5e-5) + tx, uy * (r + 5e-5) + ty), "not flat at ({ux}, {uy})");
+        }
     }
 }

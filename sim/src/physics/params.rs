@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Parameters of one physics world. Defaults: 1 kHz, contact tolerances at the 0.1 mm level, a stiff joint
-/// servo like a position-controlled iiwa, a 2F-85 closing at 50 mm/s with 60 N grip.
+/// servo like a position-controlled iiwa, a 2F-85 closing at 50 mm/s with 25 N grip.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PhysicsParams {
     /// Step (and control) period (s).
