@@ -78,20 +78,6 @@ pub fn tip_pose(t_world_port: &Isometry3<f64>, depth: f64, yaw: f64) -> Isometry
     t_world_port * Isometry3::from_parts(Translation3::new(0.0, 0.0, -depth), flip)
 }
 
-/// Seeds of the IK above the port: the start configuration, then the ready posture
-/// ([`crate::arm::Q_READY`], elbow up, tool down) with the base joint turned towards `p_base_target` (the
-/// port in the arm base frame, m). The iiwa is redundant, so each pose above the port has a one-parameter
-/// family of solutions (the elbow's swing) plus wrist branches; LM from the start alone lands on whichever
-/// branch is nearest to it, which for a hand held nearly level and pointing away from the robot is often a
-/// folded posture whose joint move to it sweeps the forearm past the head's Kinect. The elbow-up seed finds
-/// the branch a person would pick; both answers (when different) are candidates, ordered by joint distance
-/// from the start.
-pub(crate) fn ik_seeds_towards(q_start: &[f64], p_base_target: &Vector3<f64>) -> Vec<Vec<f64>> {
-    let mut ready = crate::arm::Q_READY.to_vec();
-    ready[0] = p_base_target.y.atan2(p_base_target.x);
-    vec![q_start.to_vec(), ready]
-}
-
 /// Plans the insertion. `world` holds the scene *without* the funnel (it is in the hand); the held funnel is
 /// added as a robot body and may touch the engine (`engine_name`) only during the final descent.
 ///
@@ -117,18 +103,11 @@ pub fn plan_funnel_insertion(
         hull_shape("held:funnel", &funnel_mesh())?,
     );
     let mut ik = crate::ik::IkSolver::new(super::plan::inset_chain(&arm.chain_tcp), settings.ik.clone());
-    let p_base_port = t_base_world * nalgebra::Point3::from(t_world_port.translation.vector);
-    let seeds = ik_seeds_towards(q_start, &p_base_port.coords);
-    let mut candidates: Vec<(f64, f64, Vec<f64>)> = Vec::new();
+    let mut candidates = Vec::new();
     for i in 0..params.yaw_candidates.max(1) {
         let yaw = 2.0 * PI * i as f64 / params.yaw_candidates.max(1) as f64 - PI;
         let above = tip_pose(&t_world_port, -params.approach_height_m, yaw) * t_tcp_tip.inverse();
-        for seed in &seeds {
-            let Ok(sol) = ik.solve(&(t_base_world * above), seed) else { continue };
-            let same_branch = |q: &Vec<f64>| q.iter().zip(&sol.q).all(|(a, b)| (a - b).abs() < 1e-3);
-            if candidates.iter().any(|(_, y, q)| *y == yaw && same_branch(q)) {
-                continue;
-            }
+        if let Ok(sol) = ik.solve(&(t_base_world * above), q_start) {
             let cost: f64 = sol.q.iter().zip(q_start).map(|(a, b)| (a - b).abs()).sum();
             candidates.push((cost, yaw, sol.q));
         }
