@@ -172,6 +172,12 @@ impl KdTree3 {
     /// Heap index of the leaf whose cell holds `q`.
     #[inline]
     fn leaf_of_query(&self, q: &[f64; 3]) -> usize {
+        self.descend(q).0
+    }
+
+    /// Descent to the leaf whose cell holds `q`: its heap index and its range `a..b` of tree positions.
+    #[inline]
+    fn descend(&self, q: &[f64; 3]) -> (usize, usize, usize) {
         let (mut k, mut a, mut b) = (0usize, 0usize, self.ids.len());
         while b - a > LEAF {
             let node = self.nodes[k];
@@ -184,7 +190,7 @@ impl KdTree3 {
                 k = 2 * k + 2;
             }
         }
-        k
+        (k, a, b)
     }
 
     /// Descent to the query's leaf only (no backtracking): a near, not always the nearest, point within
@@ -194,18 +200,7 @@ impl KdTree3 {
         if self.ids.is_empty() {
             return None;
         }
-        let (mut k, mut a, mut b) = (0usize, 0usize, self.ids.len());
-        while b - a > LEAF {
-            let node = self.nodes[k];
-            let m = a + (b - a) / 2;
-            if q[node.axis as usize] < node.split {
-                b = m;
-                k = 2 * k + 1;
-            } else {
-                a = m;
-                k = 2 * k + 2;
-            }
-        }
+        let (_, a, b) = self.descend(q);
         let (mut bi, mut bd) = (u32::MAX, max_d2.next_up());
         self.scan(a, b, q, &mut bi, &mut bd);
         (bi != u32::MAX).then(|| (self.ids[bi as usize] as usize, bd))
