@@ -345,11 +345,9 @@ impl Fusion {
         // (a bilateral filter with σ_r = 30 mm bends depth steps of a few centimetres, which biases ICP
         // against a map of raw positions).
         self.live.set_depth(&self.camera, &self.filtered_m);
+        self.live.compute_level0_normals();
         if p.track_raw_vertices {
-            self.live.compute_level0_normals();
             self.live.set_depth(&self.camera, &self.raw_m);
-        } else {
-            self.live.compute_level0_normals();
         }
         let vertex_normal_ms = ms(t_pyr);
         let intensity = match p.mode {

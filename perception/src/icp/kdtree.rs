@@ -113,13 +113,7 @@ impl KdTree3 {
         };
         // Distance from q to the root cell, per axis and squared sum: subtrees whose cell is farther than the
         // best distance are never entered (the incremental cell distance of Arya & Mount).
-        let mut off = [0.0; 3];
-        let mut rd = 0.0;
-        for a in 0..3 {
-            let d = (self.lo[a] - q[a]).max(0.0).max(q[a] - self.hi[a]);
-            off[a] = d;
-            rd += d * d;
-        }
+        let (mut off, rd) = box_offset(q, &self.lo, &self.hi);
         if rd < bd {
             self.search(0, 0, self.ids.len(), q, &mut off, rd, &mut bi, &mut bd);
         }
@@ -153,13 +147,7 @@ impl KdTree3 {
         while node != 0 && !ball_inside(q, bd, &self.cells[node]) {
             let sib = if node % 2 == 1 { node + 1 } else { node - 1 };
             let s = self.cells[sib];
-            let mut off = [0.0; 3];
-            let mut rd = 0.0;
-            for a in 0..3 {
-                let d = (s.lo[a] - q[a]).max(0.0).max(q[a] - s.hi[a]);
-                off[a] = d;
-                rd += d * d;
-            }
+            let (mut off, rd) = box_offset(q, &s.lo, &s.hi);
             if rd < bd {
                 self.search(sib, s.a as usize, s.b as usize, q, &mut off, rd, &mut bi, &mut bd);
             }
@@ -321,6 +309,14 @@ impl KdTree3 {
             self.search_k(far.0, far.1, far.2, q, k, max_d2, out);
         }
     }
+}
+
+/// Per-axis distance from `q` to the box `lo..hi` (0 inside its slab) and the squared distance to the box:
+/// the start of the incremental cell distance.
+#[inline(always)]
+fn box_offset(q: &[f64; 3], lo: &[f64; 3], hi: &[f64; 3]) -> ([f64; 3], f64) {
+    let off: [f64; 3] = std::array::from_fn(|a| (lo[a] - q[a]).max(0.0).max(q[a] - hi[a]));
+    (off, off.iter().map(|d| d * d).sum())
 }
 
 /// True when the ball of squared radius `d2` about `q` lies inside `c`'s split cell.
