@@ -78,6 +78,18 @@ pub fn tip_pose(t_world_port: &Isometry3<f64>, depth: f64, yaw: f64) -> Isometry
     t_world_port * Isometry3::from_parts(Translation3::new(0.0, 0.0, -depth), flip)
 }
 
+/// The fallback seed of the IK above the port: the ready posture ([`crate::arm::Q_READY`], elbow up, tool
+/// down) with the base joint turned towards `p_base_target` (the port in the arm base frame, m). The iiwa is
+/// redundant, so each pose above the port has a one-parameter family of solutions (the elbow's swing) plus
+/// wrist branches; LM from the start lands on whichever branch is nearest to it, which for a hand held nearly
+/// level and pointing away from the robot can be a folded posture whose joint move sweeps the forearm past the
+/// head's Kinect. The elbow-up seed finds the branch a person would pick.
+pub(crate) fn fallback_seed_towards(p_base_target: &Vector3<f64>) -> Vec<f64> {
+    let mut ready = crate::arm::Q_READY.to_vec();
+    ready[0] = p_base_target.y.atan2(p_base_target.x);
+    ready
+}
+
 /// Plans the insertion. `world` holds the scene *without* the funnel (it is in the hand); the held funnel is
 /// added as a robot body and may touch the engine (`engine_name`) only during the final descent.
 ///
@@ -103,41 +115,49 @@ pub fn plan_funnel_insertion(
         hull_shape("held:funnel", &funnel_mesh())?,
     );
     let mut ik = crate::ik::IkSolver::new(super::plan::inset_chain(&arm.chain_tcp), settings.ik.clone());
-    let mut candidates = Vec::new();
-    for i in 0..params.yaw_candidates.max(1) {
-        let yaw = 2.0 * PI * i as f64 / params.yaw_candidates.max(1) as f64 - PI;
-        let above = tip_pose(&t_world_port, -params.approach_height_m, yaw) * t_tcp_tip.inverse();
-        if let Ok(sol) = ik.solve(&(t_base_world * above), q_start) {
-            let cost: f64 = sol.q.iter().zip(q_start).map(|(a, b)| (a - b).abs()).sum();
-            candidates.push((cost, yaw, sol.q));
-        }
-    }
-    candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut last_err = PlanningError::PlanFailed {
         plan: "funnel insertion".into(),
         reason: "no IK solution above the port".into(),
     };
-    for (_, yaw, q_above) in candidates {
-        let attempt = (|| {
-            let mut free = held.clone();
-            let mut b = PlanBuilder::new("funnel insertion", arm, settings, q_start);
-            b.approach(&q_above, &mut free)?;
-            let mut inserting = held.clone();
-            inserting.allow_contact("held:funnel", engine_name);
-            let tip_goal = tip_pose(&t_world_port, params.insertion_depth_m, yaw);
-            b.line("insert", &(t_base_world * tip_goal * t_tcp_tip.inverse()), &mut inserting)?;
-            b.dwell("hold", params.hold_s, &mut inserting)?;
-            Ok::<_, PlanningError>(InsertionPlan {
-                q_inserted: b.q.clone(),
-                plan: b.plan,
-                t_world_port,
-                t_world_tip_inserted: tip_goal,
-                yaw_rad: yaw,
-            })
-        })();
-        match attempt {
-            Ok(p) => return Ok(p),
-            Err(e) => last_err = e,
+    // The IK above the port is seeded from the start configuration first; only when none of its answers gives
+    // a collision-free plan is it seeded again from the elbow-up ready posture turned towards the port (see
+    // [`fallback_seed_towards`]). A fallback, not a second candidate set: where the start seed plans, the plan
+    // stays the one it gives.
+    let p_base_port = t_base_world * nalgebra::Point3::from(t_world_port.translation.vector);
+    let seeds = [q_start.to_vec(), fallback_seed_towards(&p_base_port.coords)];
+    for seed in &seeds {
+        let mut candidates = Vec::new();
+        for i in 0..params.yaw_candidates.max(1) {
+            let yaw = 2.0 * PI * i as f64 / params.yaw_candidates.max(1) as f64 - PI;
+            let above = tip_pose(&t_world_port, -params.approach_height_m, yaw) * t_tcp_tip.inverse();
+            if let Ok(sol) = ik.solve(&(t_base_world * above), seed) {
+                let cost: f64 = sol.q.iter().zip(q_start).map(|(a, b)| (a - b).abs()).sum();
+                candidates.push((cost, yaw, sol.q));
+            }
+        }
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (_, yaw, q_above) in candidates {
+            let attempt = (|| {
+                let mut free = held.clone();
+                let mut b = PlanBuilder::new("funnel insertion", arm, settings, q_start);
+                b.approach(&q_above, &mut free)?;
+                let mut inserting = held.clone();
+                inserting.allow_contact("held:funnel", engine_name);
+                let tip_goal = tip_pose(&t_world_port, params.insertion_depth_m, yaw);
+                b.line("insert", &(t_base_world * tip_goal * t_tcp_tip.inverse()), &mut inserting)?;
+                b.dwell("hold", params.hold_s, &mut inserting)?;
+                Ok::<_, PlanningError>(InsertionPlan {
+                    q_inserted: b.q.clone(),
+                    plan: b.plan,
+                    t_world_port,
+                    t_world_tip_inserted: tip_goal,
+                    yaw_rad: yaw,
+                })
+            })();
+            match attempt {
+                Ok(p) => return Ok(p),
+                Err(e) => last_err = e,
+            }
         }
     }
     Err(last_err)

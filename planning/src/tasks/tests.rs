@@ -247,3 +247,36 @@ fn unreachable_engine_fails_with_a_reason() {
     assert!(e.to_string().contains("no IK solution"), "{e}");
     let _ = hull_shape("cap", &cap_mesh()).unwrap();
 }
+#[test]
+fn level_hold_insertion_takes_the_elbow_up_branch() {
+    // A placement (oracle seed 21 of `dsr trial`) where every IK answer seeded from the start posture is a
+    // folded arm whose joint move sweeps the forearm within the margin of the head's Kinect, or whose hand
+    // comes from over the cylinder head; the elbow-up seed's answers come from the open side.
+    let base = scene();
+    let arm = arm_for(&base);
+    let t_world_engine = Isometry3::from_parts(
+        Translation3::new(0.6935673718515097, 0.03550485914742266, 0.72),
+        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            0.9676892631587811,
+            0.0,
+            0.0,
+            -0.25214577126578036,
+        )),
+    );
+    let s = moved_engine_scene(&base, &t_world_engine);
+    let world =
+        world_from_scene(arm.collision.clone(), arm.t_world_base, &s, ObstacleModel::ExactEngine, &["cap"])
+            .unwrap();
+    let settings = PlannerSettings::for_arm(&arm);
+    let params =
+        InsertionParams { t_tcp_funnel: t_tcp_funnel(80f64.to_radians()), ..InsertionParams::default() };
+    let ins =
+        plan_funnel_insertion(&arm, &world, "engine", &t_world_engine, &q_start(&s), &settings, &params)
+            .unwrap();
+    insertion_checks(&arm, &s, &ins, &params);
+    // The hand points away from the robot over the crankcase's low side (engine −x towards +x), not back
+    // over the barrel.
+    let q = ins.plan.positions_at_end_of("insert").unwrap();
+    let approach = t_world_engine.rotation.inverse() * (arm.world_tcp(&q).rotation * Vector3::z());
+    assert!(approach.x > 0.3, "approach direction in the engine frame {approach}");
+}
