@@ -231,6 +231,12 @@ impl Perceiver {
         Ok(self.register_all(&cloud, &t_world_rgb, previous))
     }
 
+    /// The label ids of the tracked objects' crops ([`TRACKED_OBJECTS`] order): all that [`Perceiver::fused`]
+    /// reads of a cloud.
+    pub fn tracked_labels(&self) -> Vec<u8> {
+        self.models.iter().map(|m| m.class.id()).collect()
+    }
+
     /// SegICP on a world-frame labelled cloud (the fused map).
     pub fn fused(
         &self,

@@ -179,8 +179,9 @@ impl Sweep {
 
         let t = Instant::now();
         let min_conf = REGISTRATION_MIN_CONFIDENCE;
-        let map_cloud =
-            map_to_cloud(self.fusion.map(), min_conf, None, report.t_world_camera * Point3::origin());
+        let tracked = perceiver.tracked_labels();
+        let origin = report.t_world_camera * Point3::origin();
+        let map_cloud = map_to_cloud(self.fusion.map(), min_conf, Some(&tracked), origin);
         let fused = perceiver.fused(&map_cloud, &self.previous_fused);
         for (k, est) in fused.iter().enumerate() {
             self.previous_fused[k] = est.t_world_object.as_ref().ok().copied();

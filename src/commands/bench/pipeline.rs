@@ -145,6 +145,7 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
     ];
     let mut t: Vec<Vec<f64>> = vec![vec![]; names.len()];
     let (mut dsr_loop, mut dsr_no_seg, mut segicp_loop) = (vec![], vec![], vec![]);
+    let tracked = perceiver.tracked_labels();
     for i in 0..args.frames {
         let (pan, tilt) = head[i % head.len()];
         let t0 = Instant::now();
@@ -180,7 +181,7 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         let t0 = Instant::now();
         let min_conf = REGISTRATION_MIN_CONFIDENCE;
         let origin = report.t_world_camera * nalgebra::Point3::origin();
-        let map_cloud = map_to_cloud(fusion.map(), min_conf, None, origin);
+        let map_cloud = map_to_cloud(fusion.map(), min_conf, Some(&tracked), origin);
         let extract = ms_since(t0);
         let t0 = Instant::now();
         let fused = perceiver.fused(&map_cloud, &previous_dsr);

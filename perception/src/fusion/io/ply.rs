@@ -69,15 +69,16 @@ pub fn write_surfels_ply_file(
 /// in the first frames), 96.1 % with 0.5, 97.4 % with none, at the same mean error (1.1-1.2 mm).
 pub const REGISTRATION_MIN_CONFIDENCE: f32 = 0.0;
 
-/// The map's surfels with confidence ≥ `min_confidence` (and, with `label`, only that label) as a world-frame
-/// [`PointCloud`] with normals and labels, seen from `origin` with +z up.
+/// The map's surfels with confidence ≥ `min_confidence` (and, with `labels`, only those labels) as a
+/// world-frame [`PointCloud`] with normals and labels, seen from `origin` with +z up. Registration passes the
+/// labels of the objects it tracks: the table, walls and clutter (most of a map) never reach its crops.
 pub fn map_to_cloud(
     map: &SurfelMap,
     min_confidence: f32,
-    label: Option<u8>,
+    labels: Option<&[u8]>,
     origin: Point3<f64>,
 ) -> PointCloud {
-    let keep = |s: &&Surfel| s.confidence >= min_confidence && label.is_none_or(|l| s.label == l);
+    let keep = |s: &&Surfel| s.confidence >= min_confidence && labels.is_none_or(|l| l.contains(&s.label));
     let sel: Vec<&Surfel> = map.surfels().iter().filter(keep).collect();
     let f = |a: [f32; 3]| Vector3::new(a[0] as f64, a[1] as f64, a[2] as f64);
     PointCloud {
