@@ -13,6 +13,8 @@ pub struct PhysicsParams {
     /// Solver substeps per step.
     pub solver_iterations: usize,
     /// One Coulomb friction cone per contact point (otherwise rapier's cheaper one-per-manifold + twist).
+    /// rapier applies the choice to contacts between two rigid bodies only: contacts with the multibody robot
+    /// (its pads, fingers and links) always use one cone per point, so the grasp itself does not depend on it.
     pub coulomb_friction: bool,
     /// Let rapier reuse contact manifolds between steps while bodies barely move (faster; anchors go stale).
     pub contact_recycling: bool,
