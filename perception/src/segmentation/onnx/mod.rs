@@ -9,12 +9,14 @@
 //! approximation.
 
 pub mod ops;
+mod pool;
 pub mod proto;
 mod tensor;
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
+pub use pool::BufferPool;
 use prost::Message;
 pub use tensor::Tensor;
 
@@ -103,6 +105,18 @@ pub struct OnnxModel {
     nodes: Vec<Node>,
     /// For each node, the values whose last use it is (freed after it runs).
     frees: Vec<Vec<String>>,
+    /// Buffers of freed intermediates, reused by later nodes and runs.
+    pool: PoolCell,
+}
+
+/// The model's buffer pool; a clone of the model starts with an empty one.
+#[derive(Debug, Default)]
+struct PoolCell(BufferPool);
+
+impl Clone for PoolCell {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
 }
 
 fn tensor_from_proto(t: &proto::TensorProto, what: &str) -> Result<Tensor, OnnxError> {
@@ -301,8 +315,14 @@ impl OnnxModel {
                 attrs,
             };
             if node.op == "Constant" {
-                let ctx =
-                    ops::NodeCtx { op: &node.op, name: &node.name, attrs: &node.attrs, fused_relu: false };
+                let pool = BufferPool::default();
+                let ctx = ops::NodeCtx {
+                    op: &node.op,
+                    name: &node.name,
+                    attrs: &node.attrs,
+                    fused_relu: false,
+                    pool: &pool,
+                };
                 let t = ops::run(&ctx, &[], 1)?.remove(0);
                 if let Some(o) = node.outputs.first() {
                     constants.insert(o.clone(), t);
@@ -354,7 +374,17 @@ impl OnnxModel {
             .iter()
             .map(|e| (e.key.clone().unwrap_or_default(), e.value.clone().unwrap_or_default()))
             .collect();
-        Ok(Self { path: path.to_path_buf(), inputs, outputs, metadata, opset, constants, nodes, frees })
+        Ok(Self {
+            path: path.to_path_buf(),
+            inputs,
+            outputs,
+            metadata,
+            opset,
+            constants,
+            nodes,
+            frees,
+            pool: PoolCell::default(),
+        })
     }
 
     /// Evaluates the graph on `inputs` (name, tensor) and returns the graph outputs in order.
@@ -375,32 +405,49 @@ impl OnnxModel {
         let profile = std::env::var_os("ONNX_PROFILE").is_some();
         for (k, n) in self.nodes.iter().enumerate() {
             let t0 = profile.then(std::time::Instant::now);
-            let ctx = ops::NodeCtx { op: &n.op, name: &n.name, attrs: &n.attrs, fused_relu: n.fused_relu };
-            // A Reshape of a value used for the last time takes its buffer instead of copying it.
-            let owned = (n.op == "Reshape" && self.frees[k].iter().any(|v| Some(v) == n.inputs.first()))
-                .then(|| values.remove(&n.inputs[0]))
-                .flatten();
-            let outs = if let Some(x) = owned {
-                let shape = values.get(&n.inputs[1]).or_else(|| self.constants.get(&n.inputs[1]));
-                let shape = shape.ok_or_else(|| ctx.err("missing input 1"))?;
-                vec![ops::reshape_owned(&ctx, x, shape)?]
-            } else {
-                let args: Vec<Option<&Tensor>> = n
-                    .inputs
-                    .iter()
-                    .map(
-                        |s| if s.is_empty() { None } else { values.get(s).or_else(|| self.constants.get(s)) },
-                    )
-                    .collect();
-                ops::run(&ctx, &args, n.outputs.len())?
+            let pool = &self.pool.0;
+            let ctx =
+                ops::NodeCtx { op: &n.op, name: &n.name, attrs: &n.attrs, fused_relu: n.fused_relu, pool };
+            // A Reshape or ScatterElements of a value used for the last time takes its buffer instead of
+            // copying it.
+            let owned = (matches!(n.op.as_str(), "Reshape" | "ScatterElements")
+                && self.frees[k].iter().any(|v| Some(v) == n.inputs.first()))
+            .then(|| values.remove(&n.inputs[0]))
+            .flatten();
+            let get = |i: usize| {
+                let s = n.inputs.get(i).filter(|s| !s.is_empty())?;
+                values.get(s).or_else(|| self.constants.get(s))
+            };
+            let outs = match (owned, n.op.as_str()) {
+                (Some(x), "Reshape") => {
+                    vec![ops::reshape_owned(&ctx, x, get(1).ok_or_else(|| ctx.err("missing input 1"))?)?]
+                }
+                (Some(x), _) => {
+                    let (idx, upd) = (get(1), get(2));
+                    let missing = |i: usize| ctx.err(format!("missing input {i}"));
+                    vec![ops::scatter_elements_owned(
+                        &ctx,
+                        x,
+                        idx.ok_or_else(|| missing(1))?,
+                        upd.ok_or_else(|| missing(2))?,
+                    )?]
+                }
+                (None, _) => {
+                    let args: Vec<Option<&Tensor>> = (0..n.inputs.len()).map(get).collect();
+                    ops::run(&ctx, &args, n.outputs.len())?
+                }
             };
             for (name, t) in n.outputs.iter().zip(outs) {
-                if !name.is_empty() {
+                if name.is_empty() {
+                    pool.recycle(t);
+                } else {
                     values.insert(name.clone(), t);
                 }
             }
             for v in &self.frees[k] {
-                values.remove(v);
+                if let Some(t) = values.remove(v) {
+                    pool.recycle(t);
+                }
             }
             if let Some(t0) = t0 {
                 eprintln!(
@@ -411,7 +458,8 @@ impl OnnxModel {
                 );
             }
         }
-        self.outputs
+        let outs = self
+            .outputs
             .iter()
             .map(|o| {
                 values
@@ -419,7 +467,10 @@ impl OnnxModel {
                     .or_else(|| self.constants.get(&o.name).cloned())
                     .ok_or_else(|| OnnxError::Graph(format!("output `{}` was not computed", o.name)))
             })
-            .collect()
+            .collect();
+        // Values nothing read (e.g. the pooled values of an indices-only MaxPool) go back to the pool too.
+        values.into_values().for_each(|t| self.pool.0.recycle(t));
+        outs
     }
 
     /// Number of parameters (elements of float initializers).

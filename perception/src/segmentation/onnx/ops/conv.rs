@@ -57,90 +57,146 @@ pub fn conv(ctx: &NodeCtx, x: &Tensor, w: &Tensor, b: Option<&Tensor>) -> Result
     };
     let k = c * kh * kw;
     let plane = oh * ow;
-    let mut out = vec![0.0f32; n * m * plane];
+    let mut out = ctx.pool.f32s_to_overwrite(n * m * plane);
     let band_rows = (BAND_PIXELS / ow.max(1)).max(1);
     let pointwise = kh == 1 && kw == 1 && sh == 1 && sw == 1 && pt == 0 && pl == 0 && pb == 0 && pr == 0;
+    let relu = ctx.fused_relu;
     for img in 0..n {
         let xin = &xd[img * c * h * wi..(img + 1) * c * h * wi];
-        let bands: Vec<(usize, Vec<f32>)> = (0..oh.div_ceil(band_rows))
-            .into_par_iter()
-            .map(|bi| {
-                let r0 = bi * band_rows;
-                let r1 = (r0 + band_rows).min(oh);
-                let p = (r1 - r0) * ow;
-                let mut res = vec![0.0f32; m * p];
-                if pointwise {
-                    // B = X[:, r0*W..r1*W] read in place: row stride h*w, column stride 1.
-                    let off = r0 * wi;
-                    gemm(m, k, p, wd, k, &xin[off..], h * wi, &mut res);
-                } else {
-                    let mut col = vec![0.0f32; k * p];
-                    for ci in 0..c {
-                        let xc = &xin[ci * h * wi..(ci + 1) * h * wi];
-                        for ki in 0..kh {
-                            for kj in 0..kw {
-                                let row = &mut col[((ci * kh + ki) * kw + kj) * p..][..p];
-                                for (ry, oy) in (r0..r1).enumerate() {
-                                    let iy = (oy * sh + ki * dh) as isize - pt as isize;
-                                    let dst = &mut row[ry * ow..(ry + 1) * ow];
-                                    if iy < 0 || iy >= h as isize {
-                                        dst.fill(0.0);
-                                        continue;
-                                    }
-                                    let src = &xc[iy as usize * wi..(iy as usize + 1) * wi];
-                                    if sw == 1 {
-                                        // ix = ox + shift: one shifted copy, zeros where it leaves the row.
-                                        let shift = (kj * dw) as isize - pl as isize;
-                                        let lo = (-shift).clamp(0, ow as isize) as usize;
-                                        let hi =
-                                            (wi as isize - shift).clamp(lo as isize, ow as isize) as usize;
-                                        dst[..lo].fill(0.0);
-                                        dst[hi..].fill(0.0);
-                                        let s0 = (lo as isize + shift) as usize;
-                                        dst[lo..hi].copy_from_slice(&src[s0..s0 + (hi - lo)]);
-                                        continue;
-                                    }
-                                    for (ox, d) in dst.iter_mut().enumerate() {
-                                        let ix = (ox * sw + kj * dw) as isize - pl as isize;
-                                        *d = if ix >= 0 && (ix as usize) < wi {
-                                            src[ix as usize]
-                                        } else {
-                                            0.0
-                                        };
-                                    }
-                                }
-                            }
-                        }
-                    }
-                    gemm(m, k, p, wd, k, &col, p, &mut res);
-                }
-                (r0 * ow, res)
-            })
-            .collect();
         let o = &mut out[img * m * plane..(img + 1) * m * plane];
-        for (start, res) in bands {
-            let p = res.len() / m.max(1);
-            for mi in 0..m {
-                let dst = &mut o[mi * plane + start..mi * plane + start + p];
-                let src = &res[mi * p..(mi + 1) * p];
-                if ctx.fused_relu {
-                    dst.iter_mut().zip(src).for_each(|(d, s)| *d = (s + bias[mi]).max(0.0));
+        // Each band writes its own columns `r0*ow..r1*ow` of every output channel's plane.
+        let o_ptr = SharedOut(o.as_mut_ptr(), o.len());
+        (0..oh.div_ceil(band_rows)).into_par_iter().for_each(|bi| {
+            let r0 = bi * band_rows;
+            let r1 = (r0 + band_rows).min(oh);
+            let p = (r1 - r0) * ow;
+            let start = r0 * ow;
+            // SAFETY: `start + p <= plane`; bands are disjoint column ranges of `o`, so no two threads write the
+            // same element, and `o` outlives the parallel loop.
+            let c_band = unsafe { o_ptr.columns(start, plane) };
+            if pointwise {
+                // B = X[:, r0*W..r1*W] read in place: row stride h*w, column stride 1.
+                // SAFETY: `c_band` holds this band's `m` rows of `p` columns, `plane` apart (see above).
+                unsafe { gemm(m, k, p, wd, k, &xin[start..], h * wi, c_band, plane) };
+            } else {
+                COL.with_borrow_mut(|col| {
+                    col.resize(k * p, 0.0);
+                    im2col(xin, [c, h, wi], [kh, kw], [sh, sw], [dh, dw], [pt, pl], r0..r1, ow, col);
+                    // SAFETY: as for the pointwise case.
+                    unsafe { gemm(m, k, p, wd, k, col, p, c_band, plane) };
+                });
+            }
+            // Epilogue on the band while it is in cache: bias, then the folded ReLU.
+            for (mi, &bm) in bias.iter().enumerate() {
+                // SAFETY: as above; row `mi` of this band.
+                let dst = unsafe { std::slice::from_raw_parts_mut(c_band.add(mi * plane), p) };
+                if relu {
+                    dst.iter_mut().for_each(|d| *d = (*d + bm).max(0.0));
                 } else {
-                    dst.iter_mut().zip(src).for_each(|(d, s)| *d = s + bias[mi]);
+                    dst.iter_mut().for_each(|d| *d += bm);
                 }
             }
-        }
+        });
     }
     Ok(Tensor::F32 { shape: vec![n, m, oh, ow], data: out })
 }
 
-/// `c (m x p, row-major, contiguous) = a (m x k, row stride lda) * b (k x p, row stride ldb)`.
+thread_local! {
+    /// Each worker's im2col buffer, kept between bands and calls.
+    static COL: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The output of one image (`m` planes of `plane` floats), shared by the bands that write disjoint columns.
+#[derive(Clone, Copy)]
+struct SharedOut(*mut f32, usize);
+
+// SAFETY: only used for disjoint writes from the bands of one convolution (see `conv`).
+unsafe impl Send for SharedOut {}
+unsafe impl Sync for SharedOut {}
+
+impl SharedOut {
+    /// Pointer to column `start` of plane 0.
+    ///
+    /// # Safety
+    /// `start < plane` and `plane` divides the length; the caller writes only its own columns.
+    unsafe fn columns(self, start: usize, plane: usize) -> *mut f32 {
+        debug_assert!(start < plane && self.1.is_multiple_of(plane));
+        // SAFETY: in bounds by the contract above.
+        unsafe { self.0.add(start) }
+    }
+}
+
+/// im2col of output rows `rows` (output width `ow`): row `(ci*kh + ki)*kw + kj` of `col` (row length
+/// `rows.len() * ow`) holds the input pixel under kernel tap (ki, kj) of channel `ci` for each output pixel,
+/// zero in the padding.
 #[allow(clippy::too_many_arguments)]
-fn gemm(m: usize, k: usize, p: usize, a: &[f32], lda: usize, b: &[f32], ldb: usize, c: &mut [f32]) {
-    assert!(a.len() >= (m.max(1) - 1) * lda + k && c.len() >= m * p);
+fn im2col(
+    xin: &[f32],
+    [c, h, wi]: [usize; 3],
+    [kh, kw]: [usize; 2],
+    [sh, sw]: [usize; 2],
+    [dh, dw]: [usize; 2],
+    [pt, pl]: [usize; 2],
+    rows: std::ops::Range<usize>,
+    ow: usize,
+    col: &mut [f32],
+) {
+    let p = rows.len() * ow;
+    for ci in 0..c {
+        let xc = &xin[ci * h * wi..(ci + 1) * h * wi];
+        for ki in 0..kh {
+            for kj in 0..kw {
+                let row = &mut col[((ci * kh + ki) * kw + kj) * p..][..p];
+                for (ry, oy) in rows.clone().enumerate() {
+                    let iy = (oy * sh + ki * dh) as isize - pt as isize;
+                    let dst = &mut row[ry * ow..(ry + 1) * ow];
+                    if iy < 0 || iy >= h as isize {
+                        dst.fill(0.0);
+                        continue;
+                    }
+                    let src = &xc[iy as usize * wi..(iy as usize + 1) * wi];
+                    if sw == 1 {
+                        // ix = ox + shift: one shifted copy, zeros where it leaves the row.
+                        let shift = (kj * dw) as isize - pl as isize;
+                        let lo = (-shift).clamp(0, ow as isize) as usize;
+                        let hi = (wi as isize - shift).clamp(lo as isize, ow as isize) as usize;
+                        dst[..lo].fill(0.0);
+                        dst[hi..].fill(0.0);
+                        let s0 = (lo as isize + shift) as usize;
+                        dst[lo..hi].copy_from_slice(&src[s0..s0 + (hi - lo)]);
+                        continue;
+                    }
+                    for (ox, d) in dst.iter_mut().enumerate() {
+                        let ix = (ox * sw + kj * dw) as isize - pl as isize;
+                        *d = if ix >= 0 && (ix as usize) < wi { src[ix as usize] } else { 0.0 };
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `c (m x p, row stride ldc) = a (m x k, row stride lda) * b (k x p, row stride ldb)`.
+///
+/// # Safety
+/// `c` must point to `m` rows of `p` writable floats `ldc` apart that nothing else reads or writes meanwhile
+/// (the bands of [`conv`]).
+#[allow(clippy::too_many_arguments)]
+unsafe fn gemm(
+    m: usize,
+    k: usize,
+    p: usize,
+    a: &[f32],
+    lda: usize,
+    b: &[f32],
+    ldb: usize,
+    c: *mut f32,
+    ldc: usize,
+) {
+    assert!(a.len() >= (m.max(1) - 1) * lda + k && ldc >= p);
     assert!(k == 0 || b.len() >= (k - 1) * ldb + p);
-    // SAFETY: the asserts above keep every element sgemm touches inside `a`, `b` and `c`; `c` is exclusively
-    // borrowed and does not alias the inputs.
+    // SAFETY: the asserts above keep every element sgemm reads inside `a` and `b`; `c` is valid for the writes
+    // by the caller's contract and does not alias the inputs.
     unsafe {
         matrixmultiply::sgemm(
             m,
@@ -154,8 +210,8 @@ fn gemm(m: usize, k: usize, p: usize, a: &[f32], lda: usize, b: &[f32], ldb: usi
             ldb as isize,
             1,
             0.0,
-            c.as_mut_ptr(),
-            p as isize,
+            c,
+            ldc as isize,
             1,
         );
     }

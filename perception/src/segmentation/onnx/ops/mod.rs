@@ -7,11 +7,12 @@ mod pool;
 mod scatter;
 mod shape_ops;
 
+pub(crate) use scatter::scatter_elements_owned;
 pub(crate) use shape_ops::reshape_owned;
 
 use std::collections::HashMap;
 
-use super::{Attribute, OnnxError, Tensor};
+use super::{Attribute, BufferPool, OnnxError, Tensor};
 
 /// Operators this interpreter runs.
 pub const SUPPORTED_OPS: &[&str] = &[
@@ -42,6 +43,8 @@ pub struct NodeCtx<'a> {
     pub attrs: &'a HashMap<String, Attribute>,
     /// Apply max(0, .) to the output (a folded `Relu`; `Conv` only).
     pub fused_relu: bool,
+    /// Where output buffers come from.
+    pub pool: &'a BufferPool,
 }
 
 impl NodeCtx<'_> {

@@ -56,12 +56,74 @@ pub fn max_pool(ctx: &NodeCtx, x: &Tensor, want_indices: bool) -> Result<Vec<Ten
     };
     let (oh, ow) = (out_dim(0), out_dim(1));
     let plane = oh * ow;
-    let mut vals = vec![0.0f32; n * c * plane];
-    let mut idxs = vec![0i64; if want_indices { n * c * plane } else { 0 }];
+    let mut vals = ctx.pool.f32s_to_overwrite(n * c * plane);
+    let mut idxs = ctx.pool.i64s_to_overwrite(if want_indices { n * c * plane } else { 0 });
+    // Every window inside the input (no padding, floor mode or windows that happen to fit): no bounds tests.
+    let inside = p.iter().all(|&v| v == 0) && (oh - 1) * s[0] + ek[0] <= h && (ow - 1) * s[1] + ek[1] <= w;
     let work = |pi: usize, vo: &mut [f32], io: Option<&mut [i64]>| {
         let xin = &xd[pi * h * w..(pi + 1) * h * w];
         let base = (pi * h * w) as i64;
         let mut io = io;
+        if inside && k == [1, 1] && s == [1, 1] {
+            // The identity (PyTorch exports one to find each plane's first flat index).
+            vo.copy_from_slice(xin);
+            if let Some(io) = io {
+                io.iter_mut().enumerate().for_each(|(i, v)| *v = base + i as i64);
+            }
+            return;
+        }
+        if inside && k == [2, 2] && d == [1, 1] {
+            // The 2x2 window, in row-major order: top-left, top-right, bottom-left, bottom-right.
+            for oy in 0..oh {
+                let r0 = oy * s[0] * w;
+                let (top, bottom) = (&xin[r0..r0 + w], &xin[r0 + w..r0 + 2 * w]);
+                let vrow = &mut vo[oy * ow..(oy + 1) * ow];
+                let mut irow = io.as_deref_mut().map(|io| &mut io[oy * ow..(oy + 1) * ow]);
+                for (ox, v_out) in vrow.iter_mut().enumerate() {
+                    let x0 = ox * s[1];
+                    let (mut best, mut best_i) = (top[x0], x0);
+                    for (v, pos) in
+                        [(top[x0 + 1], x0 + 1), (bottom[x0], x0 + w), (bottom[x0 + 1], x0 + w + 1)]
+                    {
+                        if v > best || v.is_nan() {
+                            best = v;
+                            best_i = pos;
+                        }
+                    }
+                    *v_out = best;
+                    if let Some(irow) = irow.as_deref_mut() {
+                        irow[ox] = base + (r0 + best_i) as i64;
+                    }
+                }
+            }
+            return;
+        }
+        if inside {
+            for oy in 0..oh {
+                let vrow = &mut vo[oy * ow..(oy + 1) * ow];
+                let mut irow = io.as_deref_mut().map(|io| &mut io[oy * ow..(oy + 1) * ow]);
+                for (ox, v_out) in vrow.iter_mut().enumerate() {
+                    let first = oy * s[0] * w + ox * s[1];
+                    let (mut best, mut best_i) = (xin[first], first);
+                    for ki in 0..k[0] {
+                        let r0 = first + ki * d[0] * w;
+                        for kj in 0..k[1] {
+                            let pos = r0 + kj * d[1];
+                            let v = xin[pos];
+                            if v > best || v.is_nan() {
+                                best = v;
+                                best_i = pos;
+                            }
+                        }
+                    }
+                    *v_out = best;
+                    if let Some(irow) = irow.as_deref_mut() {
+                        irow[ox] = base + best_i as i64;
+                    }
+                }
+            }
+            return;
+        }
         for oy in 0..oh {
             for ox in 0..ow {
                 let mut best = f32::NEG_INFINITY;

@@ -1,5 +1,7 @@
 //! `ScatterElements` (reduction `none`): SegNet's max-unpooling as exported from PyTorch.
 
+use rayon::prelude::*;
+
 use super::NodeCtx;
 use crate::segmentation::onnx::tensor::strides;
 use crate::segmentation::onnx::{OnnxError, Tensor};
@@ -9,6 +11,28 @@ use crate::segmentation::onnx::{OnnxError, Tensor};
 pub fn scatter_elements(
     ctx: &NodeCtx,
     data: &Tensor,
+    indices: &Tensor,
+    updates: &Tensor,
+) -> Result<Tensor, OnnxError> {
+    let copy = match data {
+        Tensor::F32 { shape, data } => {
+            let mut v = ctx.pool.f32s_to_overwrite(data.len());
+            v.copy_from_slice(data);
+            Tensor::F32 { shape: shape.clone(), data: v }
+        }
+        Tensor::I64 { shape, data } => {
+            let mut v = ctx.pool.i64s_to_overwrite(data.len());
+            v.copy_from_slice(data);
+            Tensor::I64 { shape: shape.clone(), data: v }
+        }
+    };
+    scatter_elements_owned(ctx, copy, indices, updates)
+}
+
+/// [`scatter_elements`] into a `data` tensor the caller gives up (written in place).
+pub fn scatter_elements_owned(
+    ctx: &NodeCtx,
+    data: Tensor,
     indices: &Tensor,
     updates: &Tensor,
 ) -> Result<Tensor, OnnxError> {
@@ -35,45 +59,74 @@ pub fn scatter_elements(
         return Err(ctx.err(format!("indices shape {is:?} exceeds data shape {ds:?}")));
     }
     let dst = strides(&ds);
-    let ist = strides(is);
     let dim = ds[axis] as i64;
-    // Target element of each index position.
-    let mut targets = Vec::with_capacity(id.len());
-    for (lin, &raw) in id.iter().enumerate() {
+    // Element offset in `data` of every index position, split as outer (axes before `axis`) + axis + inner (axes
+    // after it): the outer and inner parts are tabulated once, so no position is decomposed one by one.
+    let offsets = |dims: &[usize], st: &[usize]| -> Vec<usize> {
+        let n: usize = dims.iter().product();
+        let ist = strides(dims);
+        (0..n)
+            .map(|lin| {
+                let mut rem = lin;
+                dims.iter().enumerate().fold(0, |t, (a, _)| {
+                    let q = rem / ist[a];
+                    rem %= ist[a];
+                    t + q * st[a]
+                })
+            })
+            .collect()
+    };
+    let outer = offsets(&is[..axis], &dst[..axis]);
+    let inner = offsets(&is[axis + 1..], &dst[axis + 1..]);
+    let line = is[axis];
+    let check = |raw: i64| -> Result<usize, OnnxError> {
         let j = if raw < 0 { raw + dim } else { raw };
         if !(0..dim).contains(&j) {
             return Err(ctx.err(format!("index {raw} out of range for axis {axis} of size {dim}")));
         }
-        let mut rem = lin;
-        let mut t = 0;
-        for ax in 0..ds.len() {
-            let q = rem / ist[ax];
-            rem %= ist[ax];
-            t += if ax == axis { j as usize } else { q } * dst[ax];
+        Ok(j as usize * dst[axis])
+    };
+    #[allow(clippy::too_many_arguments)]
+    fn scatter<T: Copy + Send + Sync>(
+        mut out: Vec<T>,
+        u: &[T],
+        id: &[i64],
+        outer: &[usize],
+        inner: &[usize],
+        line: usize,
+        block: Option<usize>,
+        check: &(dyn Fn(i64) -> Result<usize, OnnxError> + Sync),
+    ) -> Result<Vec<T>, OnnxError> {
+        let per_outer = line * inner.len();
+        let run = |o: usize, dst: &mut [T], shift: usize| -> Result<(), OnnxError> {
+            let (ids, ups) = (&id[o * per_outer..][..per_outer], &u[o * per_outer..][..per_outer]);
+            for j in 0..line {
+                let (ids, ups) =
+                    (&ids[j * inner.len()..][..inner.len()], &ups[j * inner.len()..][..inner.len()]);
+                for ((&raw, &v), &off) in ids.iter().zip(ups).zip(inner) {
+                    dst[outer[o] - shift + check(raw)? + off] = v;
+                }
+            }
+            Ok(())
+        };
+        match block {
+            // The outer axes of indices and data agree: outer slice `o` writes only block `o` of the output.
+            Some(b) if b > 0 => {
+                out.par_chunks_mut(b).enumerate().try_for_each(|(o, dst)| run(o, dst, o * b))?
+            }
+            _ => (0..outer.len()).try_for_each(|o| run(o, &mut out, 0))?,
         }
-        targets.push(t);
+        Ok(out)
     }
+    let block = (is[..axis] == ds[..axis]).then(|| ds[axis..].iter().product::<usize>());
+    let (dt, ut) = (data.type_name(), updates.type_name());
     Ok(match (data, updates) {
         (Tensor::F32 { data: d, .. }, Tensor::F32 { data: u, .. }) => {
-            let mut out = d.clone();
-            for (&t, &v) in targets.iter().zip(u) {
-                out[t] = v;
-            }
-            Tensor::F32 { shape: ds, data: out }
+            Tensor::F32 { shape: ds, data: scatter(d, u, id, &outer, &inner, line, block, &check)? }
         }
         (Tensor::I64 { data: d, .. }, Tensor::I64 { data: u, .. }) => {
-            let mut out = d.clone();
-            for (&t, &v) in targets.iter().zip(u) {
-                out[t] = v;
-            }
-            Tensor::I64 { shape: ds, data: out }
+            Tensor::I64 { shape: ds, data: scatter(d, u, id, &outer, &inner, line, block, &check)? }
         }
-        _ => {
-            return Err(ctx.err(format!(
-                "data is {} but updates are {}",
-                data.type_name(),
-                updates.type_name()
-            )))
-        }
+        _ => return Err(ctx.err(format!("data is {dt} but updates are {ut}"))),
     })
 }

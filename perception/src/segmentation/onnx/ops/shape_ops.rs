@@ -180,9 +180,13 @@ pub fn constant_of_shape(ctx: &NodeCtx, shape: &Tensor) -> Result<Tensor, OnnxEr
     let shape: Vec<usize> = dims.iter().map(|&d| d as usize).collect();
     let n = shape.iter().product();
     Ok(match ctx.attr_tensor("value") {
-        None => Tensor::F32 { shape, data: vec![0.0; n] },
-        Some(Tensor::F32 { data, .. }) if data.len() == 1 => Tensor::F32 { shape, data: vec![data[0]; n] },
-        Some(Tensor::I64 { data, .. }) if data.len() == 1 => Tensor::I64 { shape, data: vec![data[0]; n] },
+        None => Tensor::F32 { shape, data: ctx.pool.f32s(n, 0.0) },
+        Some(Tensor::F32 { data, .. }) if data.len() == 1 => {
+            Tensor::F32 { shape, data: ctx.pool.f32s(n, data[0]) }
+        }
+        Some(Tensor::I64 { data, .. }) if data.len() == 1 => {
+            Tensor::I64 { shape, data: ctx.pool.i64s(n, data[0]) }
+        }
         Some(_) => return Err(ctx.err("value must hold exactly one element")),
     })
 }

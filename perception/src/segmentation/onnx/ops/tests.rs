@@ -6,7 +6,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::{run, NodeCtx};
-use crate::segmentation::onnx::{Attribute, OnnxError, Tensor};
+use crate::segmentation::onnx::{Attribute, BufferPool, OnnxError, Tensor};
 
 fn rand_f32(n: usize, seed: u64) -> Vec<f32> {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
@@ -32,7 +32,8 @@ fn call(
     n_out: usize,
 ) -> Result<Vec<Tensor>, OnnxError> {
     let attrs: HashMap<String, Attribute> = attrs.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
-    run(&NodeCtx { op, name: "test", attrs: &attrs, fused_relu: false }, inputs, n_out)
+    let pool = BufferPool::default();
+    run(&NodeCtx { op, name: "test", attrs: &attrs, fused_relu: false, pool: &pool }, inputs, n_out)
 }
 
 /// Direct convolution, f64 accumulation.
@@ -109,7 +110,7 @@ fn conv_matches_direct_convolution() {
         // The folded Relu gives max(0, conv).
         let map: HashMap<String, Attribute> = attrs.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
         let relu = run(
-            &NodeCtx { op: "Conv", name: "t", attrs: &map, fused_relu: true },
+            &NodeCtx { op: "Conv", name: "t", attrs: &map, fused_relu: true, pool: &BufferPool::default() },
             &[Some(&xt), Some(&wt), Some(&bt)],
             1,
         )
