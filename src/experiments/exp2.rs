@@ -20,8 +20,8 @@ use crate::pipeline::trial::cap_grasp_trial_detailed;
 use crate::report::HtmlReport;
 
 use super::lines::{
-    estimate_line, label_name, line_port_error_mm, method_key, source_name, stages_text, EstimateLine, Line,
-    PoseSource, Stages, TrialLine,
+    estimate_line, label_name, line_port_error_mm, source_name, stages_text, trial_line, trial_outcome,
+    trial_sources, EstimateLine, Line, Stages, TrialKey, TrialLine, TrialRun,
 };
 use super::manifest::{write_output, Manifest};
 use super::paper;
@@ -213,33 +213,33 @@ pub fn run(
             )));
         }
         if config.trials {
-            let sources: [(String, Option<Isometry3<f64>>, PoseSource); 3] = [
-                (method_key(Method::SegIcp).into(), l.final_single, PoseSource::Estimated),
-                (method_key(Method::SegIcpDsr).into(), l.final_fused, PoseSource::Estimated),
-                ("oracle".into(), Some(t_true), PoseSource::Oracle),
-            ];
-            for (source, pose, kind) in sources {
+            for (source, pose, kind) in trial_sources(l.final_single, l.final_fused, &t_true) {
                 tracing::debug!(trial = k, source, "cap grasp in physics");
                 let stages = Stages { labels, calibration, pose: kind, physics: Some("rapier".into()) };
-                lines.push(Line::Trial(grasp_line(
-                    &sim.inst,
-                    k,
-                    &source,
-                    pose,
-                    &t_true,
-                    stages,
-                    config,
-                    p.scene_seed,
-                )));
+                let key = TrialKey {
+                    experiment: EXPERIMENT,
+                    trial: k,
+                    look: 0,
+                    task: "cap_grasp",
+                    source,
+                    scene_seed: p.scene_seed,
+                    seed: config.seed,
+                };
+                lines.push(Line::Trial(trial_line(&key, stages, pose, &t_true, |pose| {
+                    let d = cap_grasp_trial_detailed(&sim.inst, pose, source_name(source))?;
+                    Ok(TrialRun {
+                        planned: d.trial.planned,
+                        success: d.trial.success,
+                        failure: d.trial.failure.clone(),
+                        sim_s: d.trial.sim_s,
+                        wall_s: d.trial.wall_s,
+                        detail: serde_json::to_value(&d).unwrap_or(serde_json::Value::Null),
+                    })
+                })));
                 bar.inc(1);
             }
         }
-        let outcome = |src: &str| {
-            lines.iter().rev().find_map(|l| match l {
-                Line::Trial(t) if t.trial == k && t.pose_source == src => Some(t.success),
-                _ => None,
-            })
-        };
+        let outcome = |src: &str| trial_outcome(&lines, k, 0, src);
         let err =
             |t: Option<Isometry3<f64>>| t.map(|t| pose_error(&t, &t_true, &Symmetry::None).translation_mm);
         tracing::info!(
@@ -264,57 +264,6 @@ pub fn run(
         report: out.join("report.html"),
         wall_s: t_start.elapsed().as_secs_f64(),
     })
-}
-
-/// One cap grasp in physics from `pose` (or a "no estimate" line when there is none).
-#[allow(clippy::too_many_arguments)]
-fn grasp_line(
-    inst: &scenes::SceneInstance,
-    trial: usize,
-    source: &str,
-    pose: Option<Isometry3<f64>>,
-    t_true: &Isometry3<f64>,
-    stages: Stages,
-    config: &Exp2Config,
-    scene_seed: u64,
-) -> TrialLine {
-    let mut line = TrialLine {
-        experiment: EXPERIMENT.into(),
-        trial,
-        look: 0,
-        task: "cap_grasp".into(),
-        pose_source: source.into(),
-        stages,
-        scene_seed,
-        seed: config.seed,
-        pose_error: pose.map(|t| pose_error(&t, t_true, &Symmetry::None)),
-        executed: false,
-        success: false,
-        failure: None,
-        detail: serde_json::Value::Null,
-        sim_s: 0.0,
-        wall_s: 0.0,
-        version: env!("CARGO_PKG_VERSION").into(),
-    };
-    let Some(pose) = pose else {
-        line.failure = Some("no engine estimate".into());
-        return line;
-    };
-    match cap_grasp_trial_detailed(inst, &pose, source_name(source)) {
-        Ok(d) => {
-            line.executed = d.trial.planned;
-            line.success = d.trial.success;
-            line.failure = d.trial.failure.clone();
-            line.sim_s = d.trial.sim_s;
-            line.wall_s = d.trial.wall_s;
-            line.detail = serde_json::to_value(&d).unwrap_or(serde_json::Value::Null);
-        }
-        Err(e) => {
-            tracing::warn!(trial, source, "cap grasp trial failed to run: {e:#}");
-            line.failure = Some(format!("error: {e:#}"));
-        }
-    }
-    line
 }
 
 /// Estimate lines of one placement and method, in frame order.

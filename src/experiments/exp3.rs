@@ -24,8 +24,8 @@ use crate::pipeline::trial::funnel_insertion_trial;
 use crate::report::HtmlReport;
 
 use super::lines::{
-    estimate_line, label_name, line_port_error_mm, method_key, source_name, stages_text, EstimateLine, Line,
-    PoseSource, Stages, TrialLine,
+    estimate_line, label_name, line_port_error_mm, method_key, source_name, stages_text, trial_line,
+    trial_outcome, trial_sources, EstimateLine, Line, Stages, TrialKey, TrialLine, TrialRun,
 };
 use super::manifest::{write_output, Manifest};
 use super::paper;
@@ -206,33 +206,32 @@ pub fn run(
                 )));
             }
             if config.trials {
-                let sources: [(String, Option<Isometry3<f64>>, PoseSource); 3] = [
-                    (method_key(Method::SegIcp).into(), l.final_single, PoseSource::Estimated),
-                    (method_key(Method::SegIcpDsr).into(), l.final_fused, PoseSource::Estimated),
-                    ("oracle".into(), Some(t_true), PoseSource::Oracle),
-                ];
-                for (source, pose, kind) in sources {
+                for (source, pose, kind) in trial_sources(l.final_single, l.final_fused, &t_true) {
                     let stages = Stages { labels, calibration, pose: kind, physics: Some("rapier".into()) };
-                    lines.push(Line::Trial(insertion_line(
-                        &sim.inst,
-                        k,
-                        j,
-                        &source,
-                        pose,
-                        &t_true,
-                        stages,
-                        config,
-                        p.scene_seed,
-                    )));
+                    let key = TrialKey {
+                        experiment: EXPERIMENT,
+                        trial: k,
+                        look: j,
+                        task: "funnel_insertion",
+                        source,
+                        scene_seed: p.scene_seed,
+                        seed: config.seed,
+                    };
+                    lines.push(Line::Trial(trial_line(&key, stages, pose, &t_true, |pose| {
+                        let t = funnel_insertion_trial(&sim.inst, pose, source_name(source))?;
+                        Ok(TrialRun {
+                            planned: t.planned,
+                            success: t.success,
+                            failure: t.failure.clone(),
+                            sim_s: t.sim_s,
+                            wall_s: t.wall_s,
+                            detail: serde_json::to_value(&t).unwrap_or(serde_json::Value::Null),
+                        })
+                    })));
                     bar.inc(1);
                 }
             }
-            let outcome = |src: &str| {
-                lines.iter().rev().find_map(|l| match l {
-                    Line::Trial(t) if t.trial == k && t.look == j && t.pose_source == src => Some(t.success),
-                    _ => None,
-                })
-            };
+            let outcome = |src: &str| trial_outcome(&lines, k, j, src);
             let err = |t: Option<Isometry3<f64>>| {
                 t.map(|t| pose_error(&t, &t_true, &Symmetry::None).translation_mm)
             };
@@ -260,58 +259,6 @@ pub fn run(
         report: out.join("report.html"),
         wall_s: t_start.elapsed().as_secs_f64(),
     })
-}
-
-/// One funnel insertion in physics from `pose` (or a "no estimate" line).
-#[allow(clippy::too_many_arguments)]
-fn insertion_line(
-    inst: &scenes::SceneInstance,
-    trial: usize,
-    look: usize,
-    source: &str,
-    pose: Option<Isometry3<f64>>,
-    t_true: &Isometry3<f64>,
-    stages: Stages,
-    config: &Exp3Config,
-    scene_seed: u64,
-) -> TrialLine {
-    let mut line = TrialLine {
-        experiment: EXPERIMENT.into(),
-        trial,
-        look,
-        task: "funnel_insertion".into(),
-        pose_source: source.into(),
-        stages,
-        scene_seed,
-        seed: config.seed,
-        pose_error: pose.map(|t| pose_error(&t, t_true, &Symmetry::None)),
-        executed: false,
-        success: false,
-        failure: None,
-        detail: serde_json::Value::Null,
-        sim_s: 0.0,
-        wall_s: 0.0,
-        version: env!("CARGO_PKG_VERSION").into(),
-    };
-    let Some(pose) = pose else {
-        line.failure = Some("no engine estimate".into());
-        return line;
-    };
-    match funnel_insertion_trial(inst, &pose, source_name(source)) {
-        Ok(t) => {
-            line.executed = t.planned;
-            line.success = t.success;
-            line.failure = t.failure.clone();
-            line.sim_s = t.sim_s;
-            line.wall_s = t.wall_s;
-            line.detail = serde_json::to_value(&t).unwrap_or(serde_json::Value::Null);
-        }
-        Err(e) => {
-            tracing::warn!(trial, look, source, "funnel insertion trial failed to run: {e:#}");
-            line.failure = Some(format!("error: {e:#}"));
-        }
-    }
-    line
 }
 
 const METHODS: [Method; 2] = [Method::SegIcp, Method::SegIcpDsr];

@@ -2,7 +2,8 @@
 //! method) and one per physical trial, each with the trial index `dsr merge` orders by, the seeds, the package
 //! version, timings and which stages were real and which oracle.
 
-use perception::registration::PoseError;
+use nalgebra::Isometry3;
+use perception::registration::{pose_error, PoseError, Symmetry};
 use robots::sensor::PoseRecord;
 use serde::{Deserialize, Serialize};
 
@@ -145,6 +146,116 @@ pub struct TrialLine {
     pub wall_s: f64,
     /// Package version.
     pub version: String,
+}
+
+/// What identifies a physical trial's line.
+pub struct TrialKey<'a> {
+    /// `exp2` or `exp3`.
+    pub experiment: &'a str,
+    /// Trial (placement) index.
+    pub trial: usize,
+    /// Look / attempt number at this placement.
+    pub look: usize,
+    /// `cap_grasp` or `funnel_insertion`.
+    pub task: &'a str,
+    /// `segicp`, `segicp-dsr` or `oracle`.
+    pub source: &'a str,
+    /// Scene instance seed of the placement.
+    pub scene_seed: u64,
+    /// Experiment seed.
+    pub seed: u64,
+}
+
+/// What a physical trial reports back to its line.
+pub struct TrialRun {
+    /// A plan was found and physics ran.
+    pub planned: bool,
+    /// Success, scored from the physics state.
+    pub success: bool,
+    /// Named failure mode or planning error.
+    pub failure: Option<String>,
+    /// Simulated seconds.
+    pub sim_s: f64,
+    /// Wall time of planning + physics, s.
+    pub wall_s: f64,
+    /// The trial's own result, as JSON.
+    pub detail: serde_json::Value,
+}
+
+/// The three pose sources a placement's trials run from: each method's final `T_world_engine` (estimated;
+/// `None` when it found none) and the true pose (oracle, the ceiling).
+pub fn trial_sources(
+    final_single: Option<Isometry3<f64>>,
+    final_fused: Option<Isometry3<f64>>,
+    t_true: &Isometry3<f64>,
+) -> [(&'static str, Option<Isometry3<f64>>, PoseSource); 3] {
+    [
+        (method_key(Method::SegIcp), final_single, PoseSource::Estimated),
+        (method_key(Method::SegIcpDsr), final_fused, PoseSource::Estimated),
+        ("oracle", Some(*t_true), PoseSource::Oracle),
+    ]
+}
+
+/// The line of one physical trial planned from `pose` (`T_world_engine`; with `None`, a "no engine estimate"
+/// line that did not run). `run` plans and executes it; its error becomes the line's failure.
+pub fn trial_line(
+    key: &TrialKey<'_>,
+    stages: Stages,
+    pose: Option<Isometry3<f64>>,
+    t_true: &Isometry3<f64>,
+    run: impl FnOnce(&Isometry3<f64>) -> anyhow::Result<TrialRun>,
+) -> TrialLine {
+    let mut line = TrialLine {
+        experiment: key.experiment.into(),
+        trial: key.trial,
+        look: key.look,
+        task: key.task.into(),
+        pose_source: key.source.into(),
+        stages,
+        scene_seed: key.scene_seed,
+        seed: key.seed,
+        pose_error: pose.map(|t| pose_error(&t, t_true, &Symmetry::None)),
+        executed: false,
+        success: false,
+        failure: None,
+        detail: serde_json::Value::Null,
+        sim_s: 0.0,
+        wall_s: 0.0,
+        version: env!("CARGO_PKG_VERSION").into(),
+    };
+    let Some(pose) = pose else {
+        line.failure = Some("no engine estimate".into());
+        return line;
+    };
+    match run(&pose) {
+        Ok(r) => {
+            line.executed = r.planned;
+            line.success = r.success;
+            line.failure = r.failure;
+            line.sim_s = r.sim_s;
+            line.wall_s = r.wall_s;
+            line.detail = r.detail;
+        }
+        Err(e) => {
+            tracing::warn!(
+                trial = key.trial,
+                look = key.look,
+                source = key.source,
+                "{} failed to run: {e:#}",
+                key.task
+            );
+            line.failure = Some(format!("error: {e:#}"));
+        }
+    }
+    line
+}
+
+/// The outcome of the latest trial line of (`trial`, `look`, `source`), if any.
+pub fn trial_outcome(lines: &[Line], trial: usize, look: usize, source: &str) -> Option<bool> {
+    lines.iter().rev().find_map(|l| match l {
+        Line::Trial(t) if t.trial == trial && t.look == look && t.pose_source == source => Some(t.success),
+        _ => None,
+    })
 }
 
 /// The pose-source name of a method in trial lines.
