@@ -1,4 +1,5 @@
-//! `Conv` (2-D, NCHW, float32): im2col over bands of output rows (in parallel) and one GEMM per band.
+//! `Conv` (2-D, NCHW, float32): Winograd F(2x2, 3x3) for stride-1 3x3 kernels on 16 or more channels, else
+//! im2col over bands of output rows (in parallel) and one GEMM per band.
 
 use rayon::prelude::*;
 
@@ -7,6 +8,10 @@ use crate::segmentation::onnx::{OnnxError, Tensor};
 
 /// Output rows per parallel band are chosen so a band has about this many output pixels.
 const BAND_PIXELS: usize = 4096;
+
+/// Stride-1 3x3 convolutions with at least this many input channels run as Winograd F(2x2, 3x3)
+/// ([`super::winograd`]); below it the transforms cost more than the multiplications they save.
+const WINOGRAD_MIN_CHANNELS: usize = 16;
 
 /// ONNX `Conv` with `group = 1`, explicit pads (or `auto_pad = NOTSET`), any kernel, stride and dilation.
 pub fn conv(ctx: &NodeCtx, x: &Tensor, w: &Tensor, b: Option<&Tensor>) -> Result<Tensor, OnnxError> {
@@ -61,7 +66,15 @@ pub fn conv(ctx: &NodeCtx, x: &Tensor, w: &Tensor, b: Option<&Tensor>) -> Result
     let band_rows = (BAND_PIXELS / ow.max(1)).max(1);
     let pointwise = kh == 1 && kw == 1 && sh == 1 && sw == 1 && pt == 0 && pl == 0 && pb == 0 && pr == 0;
     let relu = ctx.fused_relu;
+    let winograd =
+        kh == 3 && kw == 3 && sh == 1 && sw == 1 && dh == 1 && dw == 1 && c >= WINOGRAD_MIN_CHANNELS;
     for img in 0..n {
+        if winograd {
+            let xin = &xd[img * c * h * wi..(img + 1) * c * h * wi];
+            let o = &mut out[img * m * plane..(img + 1) * m * plane];
+            super::winograd::conv3x3(xin, [c, h, wi], wd, m, &bias, [pt, pl], [oh, ow], relu, o);
+            continue;
+        }
         let xin = &xd[img * c * h * wi..(img + 1) * c * h * wi];
         let o = &mut out[img * m * plane..(img + 1) * m * plane];
         // Each band writes its own columns `r0*ow..r1*ow` of every output channel's plane.
@@ -106,9 +119,10 @@ thread_local! {
     static COL: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// The output of one image (`m` planes of `plane` floats), shared by the bands that write disjoint columns.
+/// The output of one image (`m` planes of `plane` floats), shared by the bands that write disjoint columns
+/// (or rows, [`super::winograd`]).
 #[derive(Clone, Copy)]
-struct SharedOut(*mut f32, usize);
+pub(super) struct SharedOut(pub(super) *mut f32, pub(super) usize);
 
 // SAFETY: only used for disjoint writes from the bands of one convolution (see `conv`).
 unsafe impl Send for SharedOut {}
@@ -123,6 +137,16 @@ impl SharedOut {
         debug_assert!(start < plane && self.1.is_multiple_of(plane));
         // SAFETY: in bounds by the contract above.
         unsafe { self.0.add(start) }
+    }
+
+    /// Pointer to element `offset`.
+    ///
+    /// # Safety
+    /// `offset` is in bounds; the caller writes only elements no other thread touches.
+    pub(super) unsafe fn at(self, offset: usize) -> *mut f32 {
+        debug_assert!(offset < self.1);
+        // SAFETY: in bounds by the contract above.
+        unsafe { self.0.add(offset) }
     }
 }
 
@@ -182,7 +206,7 @@ fn im2col(
 /// `c` must point to `m` rows of `p` writable floats `ldc` apart that nothing else reads or writes meanwhile
 /// (the bands of [`conv`]).
 #[allow(clippy::too_many_arguments)]
-unsafe fn gemm(
+pub(super) unsafe fn gemm(
     m: usize,
     k: usize,
     p: usize,

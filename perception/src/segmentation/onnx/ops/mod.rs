@@ -6,6 +6,7 @@ mod elementwise;
 mod pool;
 mod scatter;
 mod shape_ops;
+mod winograd;
 
 pub(crate) use scatter::scatter_elements_owned;
 pub(crate) use shape_ops::reshape_owned;

@@ -83,12 +83,18 @@ fn naive_conv(
 fn conv_matches_direct_convolution() {
     /// (input, weight, strides, pads, dilations)
     type Case = ([usize; 4], [usize; 4], [usize; 2], [usize; 4], [usize; 2]);
-    let cases: [Case; 5] = [
+    let cases: [Case; 9] = [
         ([1, 3, 9, 11], [4, 3, 3, 3], [1, 1], [1, 1, 1, 1], [1, 1]),
         ([2, 3, 9, 11], [5, 3, 3, 3], [2, 2], [0, 1, 1, 0], [1, 1]),
         ([1, 2, 10, 8], [3, 2, 3, 3], [1, 2], [2, 2, 2, 2], [2, 2]),
         ([1, 6, 7, 5], [4, 6, 1, 1], [1, 1], [0, 0, 0, 0], [1, 1]),
         ([1, 2, 70, 90], [3, 2, 5, 3], [1, 1], [2, 1, 2, 1], [1, 1]),
+        // Winograd F(2x2, 3x3) (16+ input channels): odd output sizes, asymmetric and no padding, 2 images,
+        // several bands.
+        ([1, 16, 13, 17], [8, 16, 3, 3], [1, 1], [1, 1, 1, 1], [1, 1]),
+        ([2, 20, 10, 9], [5, 20, 3, 3], [1, 1], [0, 2, 1, 0], [1, 1]),
+        ([1, 16, 6, 7], [3, 16, 3, 3], [1, 1], [0, 0, 0, 0], [1, 1]),
+        ([1, 64, 61, 83], [64, 64, 3, 3], [1, 1], [1, 1, 1, 1], [1, 1]),
     ];
     for (k, (xs, ws, s, p, d)) in cases.into_iter().enumerate() {
         let x = rand_f32(xs.iter().product(), k as u64);
@@ -106,7 +112,9 @@ fn conv_matches_direct_convolution() {
         let (gs, gd) = got.f32("out").unwrap();
         assert_eq!(gs, shape, "case {k}");
         let err = gd.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
-        assert!(err < 1e-5, "case {k}: max error {err}");
+        // f32 sums of c*kh*kw products of values in [-1, 1] against an f64 direct sum.
+        let tol = 1e-5f32.max(2e-6 * ws[1..].iter().product::<usize>() as f32);
+        assert!(err < tol, "case {k}: max error {err} (tolerance {tol})");
         // The folded Relu gives max(0, conv).
         let map: HashMap<String, Attribute> = attrs.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
         let relu = run(
