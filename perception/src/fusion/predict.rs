@@ -29,14 +29,15 @@ pub fn grey(c: [u8; 3]) -> f32 {
     (0.299 * c[0] as f32 + 0.587 * c[1] as f32 + 0.114 * c[2] as f32) * (1.0 / 255.0)
 }
 
-/// Calls `f(pixel index, squared distance to the pixel centre)` for the 2x2 pixels around `px` inside
-/// the image (`px` > -1 in both coordinates).
+/// Calls `f(index in the band, squared distance to the pixel centre)` for the 2x2 pixels around `px` that
+/// lie in image rows `r0..r1` and columns `0..w` (`px` > -1 in both coordinates); the band's buffers start
+/// at row `r0`.
 #[inline(always)]
-fn for_footprint(px: [f32; 2], w: usize, h: usize, mut f: impl FnMut(usize, f32)) {
+fn for_footprint_in_rows(px: [f32; 2], w: usize, r0: usize, r1: usize, mut f: impl FnMut(usize, f32)) {
     // floor(x) = trunc(x + 1) - 1 for x > -1, without a libm call.
     let (u0, v0) = ((px[0] + 1.0) as i64 - 1, (px[1] + 1.0) as i64 - 1);
     for v in v0..v0 + 2 {
-        if v < 0 || v >= h as i64 {
+        if v < r0 as i64 || v >= r1 as i64 {
             continue;
         }
         for u in u0..u0 + 2 {
@@ -44,29 +45,53 @@ fn for_footprint(px: [f32; 2], w: usize, h: usize, mut f: impl FnMut(usize, f32)
                 continue;
             }
             let (du, dv) = (px[0] - u as f32, px[1] - v as f32);
-            f(v as usize * w + u as usize, du * du + dv * dv);
+            f((v as usize - r0) * w + u as usize, du * du + dv * dv);
         }
     }
 }
 
-/// Per-chunk z-buffers: the surfels are split into as many contiguous chunks as rayon has threads, each
-/// splats into its own buffers without atomics, and the buffers are merged by `min` (order-free, so the
-/// result does not depend on the split).
+/// Image rows per splatting band: the bands are splatted in parallel, each into its own rows of the
+/// z-buffers (a band's buffers, ~250 KB, stay in the core's cache; no per-thread full-frame buffers to clear
+/// and merge).
+const BAND_ROWS: usize = 32;
+/// Most surfels one projection chunk holds (a splat's rank in its band keeps the chunk in bits 24..32 and
+/// the position in the chunk's band list in bits 0..24).
+const MAX_CHUNK_SURFELS: usize = 1 << 24;
+
+/// What the z-passes read of a splatted surfel: level-0 pixel coordinates and depth (camera frame, metres).
+#[derive(Clone, Copy, Debug)]
+struct Splat {
+    px: [f32; 2],
+    z: f32,
+}
+
+/// What the maps take from the surfel that wins a pixel (camera frame of the prediction).
+#[derive(Clone, Copy, Debug)]
+struct SplatAttr {
+    vertex: [f32; 3],
+    normal: [f32; 3],
+    radius: f32,
+    intensity: f32,
+    index: u32,
+}
+
+/// One projection chunk's visible surfels, listed per band their footprint touches, in surfel order.
 #[derive(Debug, Default)]
-struct ChunkBuffers {
-    zmin: Vec<u32>,
-    key: Vec<u64>,
+struct ChunkSplats {
+    splats: Vec<Vec<Splat>>,
+    attrs: Vec<Vec<SplatAttr>>,
 }
 
 /// Buffers of the predicted view, reused every frame.
 #[derive(Debug)]
 pub struct Prediction {
-    chunks: Vec<ChunkBuffers>,
+    chunks: Vec<ChunkSplats>,
     zmin: Vec<u32>,
     key: Vec<u64>,
-    projected: Vec<[f32; 3]>,
     /// Surfel index per level-0 pixel ([`NO_SURFEL`] for none).
     pub index: Vec<u32>,
+    /// Radius of the surfel of each level-0 pixel, metres (0 for none).
+    pub radius: Vec<f32>,
     /// Vertex/normal/intensity pyramid of the prediction, in the camera frame of `t_world_camera`.
     pub maps: MapPyramid,
     /// Pose the prediction was made at (`T_world_ir`).
@@ -77,17 +102,20 @@ pub struct Prediction {
     pub pyramid_ms: f64,
 }
 
-/// Element-wise minimum of `parts` into `out`, by rows in parallel.
-fn merge_min<T: Copy + Ord + Send + Sync>(parts: &[&[T]], out: &mut [T], w: usize) {
-    out.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
-        let lo = v * w;
-        row.copy_from_slice(&parts[0][lo..lo + row.len()]);
-        for p in &parts[1..] {
-            for (o, &x) in row.iter_mut().zip(&p[lo..lo + w]) {
-                *o = (*o).min(x);
+/// The intensity a surfel shows in the predicted view.
+#[inline]
+fn surfel_intensity(s: &Surfel, intensity: PredictedIntensity) -> f32 {
+    match intensity {
+        PredictedIntensity::None => f32::NAN,
+        PredictedIntensity::Label(scale) => {
+            if (s.label as usize) < MAX_LABELS {
+                s.label as f32 * scale
+            } else {
+                f32::NAN
             }
         }
-    });
+        PredictedIntensity::Grey => grey(s.color),
+    }
 }
 
 impl Prediction {
@@ -98,8 +126,8 @@ impl Prediction {
             chunks: Vec::new(),
             zmin: vec![u32::MAX; n],
             key: vec![u64::MAX; n],
-            projected: Vec::new(),
             index: vec![NO_SURFEL; n],
+            radius: vec![0.0; n],
             maps: MapPyramid::new(camera),
             t_world_camera: Isometry3::identity(),
             valid: false,
@@ -109,6 +137,14 @@ impl Prediction {
 
     /// Renders `surfels` from `t_world_camera`: each surfel in front of the camera and facing it covers the
     /// 2x2 pixels around its projection (its radius is at least √2 pixels where it was made), nearest wins.
+    ///
+    /// Pass 1: nearest depth per pixel over each surfel's 2x2 footprint. Pass 2: among the surfels within a
+    /// depth tolerance of that nearest one, the one projecting closest to the pixel centre wins, ties to the
+    /// lower surfel index (a pure z-test would prefer whichever neighbour's quantised depth happens to be
+    /// smaller: a bias towards the camera). The surfels are projected once, in parallel chunks, into lists
+    /// per band of [`BAND_ROWS`] image rows; then each band runs both passes over its lists and fills its rows
+    /// of the maps on its own. Both passes take minima of keys that keep the surfel order, so the view does
+    /// not depend on the number of threads or on the split.
     pub fn render(
         &mut self,
         camera: &FusionCamera,
@@ -118,116 +154,100 @@ impl Prediction {
         intensity: PredictedIntensity,
     ) {
         let (w, h) = (camera.width(), camera.height());
-        let n = w * h;
         let t_cw = Rigid32::from_isometry(&t_world_camera.inverse());
-        // Pass 1: nearest depth per pixel over each surfel's 2x2 footprint. Pass 2: among the surfels within
-        // a depth tolerance of that nearest one, the one projecting closest to the pixel centre wins (a pure
-        // z-test would prefer whichever neighbour's quantised depth happens to be smaller: a bias towards the
-        // camera).
-        let threads = rayon::current_num_threads().clamp(1, 8);
-        let chunk_len = surfels.len().div_ceil(threads).max(1);
-        // One chunk per `chunk_len` surfels (at least one, so the merge has a part even for an empty map).
-        self.chunks.resize_with(surfels.len().div_ceil(chunk_len).max(1), ChunkBuffers::default);
-        self.projected.resize(surfels.len(), [f32::NAN; 3]);
-        if surfels.is_empty() {
-            let c = &mut self.chunks[0];
-            c.zmin.clear();
-            c.zmin.resize(n, u32::MAX);
-            c.key.clear();
-            c.key.resize(n, u64::MAX);
-        }
-        self.chunks.par_iter_mut().zip(self.projected.par_chunks_mut(chunk_len)).enumerate().for_each(
-            |(c, (buf, proj))| {
-                buf.zmin.clear();
-                buf.zmin.resize(n, u32::MAX);
-                let lo = c * chunk_len;
-                for (k, out) in proj.iter_mut().enumerate() {
-                    let s = &surfels[lo + k];
-                    *out = [f32::NAN; 3];
-                    let p = t_cw.apply(s.position);
-                    if p[2] < min_depth_m {
-                        continue;
-                    }
-                    let nc = t_cw.rotate(s.normal);
-                    if dot(nc, p) > 0.0 {
-                        continue; // seen from behind
-                    }
-                    let Some(px) = camera.project(p) else { continue };
-                    if !(px[0] > -1.0 && px[1] > -1.0 && px[0] < w as f32 && px[1] < h as f32) {
-                        continue;
-                    }
-                    *out = [px[0], px[1], p[2]];
-                    let zb = p[2].to_bits();
-                    let zmin = &mut buf.zmin;
-                    for_footprint(px, w, h, |j, _| zmin[j] = zmin[j].min(zb));
+        let bands = h.div_ceil(BAND_ROWS);
+        // Chunks only spread the projection over the threads (any split gives the same view).
+        let n_chunks =
+            (4 * rayon::current_num_threads()).max(surfels.len().div_ceil(MAX_CHUNK_SURFELS)).clamp(1, 255);
+        let chunk_len = surfels.len().div_ceil(n_chunks).max(1);
+        self.chunks.resize_with(n_chunks, ChunkSplats::default);
+        self.chunks.par_iter_mut().enumerate().for_each(|(c, buf)| {
+            buf.splats.resize_with(bands, Vec::new);
+            buf.attrs.resize_with(bands, Vec::new);
+            buf.splats.iter_mut().for_each(Vec::clear);
+            buf.attrs.iter_mut().for_each(Vec::clear);
+            let lo = (c * chunk_len).min(surfels.len());
+            let hi = (lo + chunk_len).min(surfels.len());
+            for (k, s) in surfels[lo..hi].iter().enumerate() {
+                let p = t_cw.apply(s.position);
+                if p[2] < min_depth_m {
+                    continue;
                 }
-            },
-        );
-        {
-            let parts: Vec<&[u32]> = self.chunks.iter().map(|c| &c.zmin[..]).collect();
-            merge_min(&parts, &mut self.zmin, w);
-        }
-        let zmin = &self.zmin;
-        self.chunks.par_iter_mut().zip(self.projected.par_chunks(chunk_len)).enumerate().for_each(
-            |(c, (buf, proj))| {
-                buf.key.clear();
-                buf.key.resize(n, u64::MAX);
-                let lo = c * chunk_len;
-                for (k, pr) in proj.iter().enumerate() {
-                    if pr[2].is_nan() {
-                        continue;
-                    }
-                    let z = pr[2];
-                    let idx = (lo + k) as u64;
-                    let key = &mut buf.key;
-                    for_footprint([pr[0], pr[1]], w, h, |j, d2| {
-                        let near = f32::from_bits(zmin[j]);
-                        if z <= near + (0.01f32).max(0.02 * near) {
-                            let kj = (((d2 * 1e6) as u64) << 32) | idx;
-                            key[j] = key[j].min(kj);
-                        }
-                    });
+                let nc = t_cw.rotate(s.normal);
+                if dot(nc, p) > 0.0 {
+                    continue; // seen from behind
                 }
-            },
-        );
-        {
-            let parts: Vec<&[u64]> = self.chunks.iter().map(|c| &c.key[..]).collect();
-            merge_min(&parts, &mut self.key, w);
-        }
-        let zbuf = &self.key;
+                let Some(px) = camera.project(p) else { continue };
+                if !(px[0] > -1.0 && px[1] > -1.0 && px[0] < w as f32 && px[1] < h as f32) {
+                    continue;
+                }
+                let splat = Splat { px, z: p[2] };
+                let attr = SplatAttr {
+                    vertex: p,
+                    normal: nc,
+                    radius: s.radius,
+                    intensity: surfel_intensity(s, intensity),
+                    index: (lo + k) as u32,
+                };
+                // The footprint's rows are floor(py) and the one below (floor as in the footprint).
+                let v0 = (px[1] + 1.0) as i64 - 1;
+                let first = v0.max(0) as usize / BAND_ROWS;
+                let last = (v0 + 1).min(h as i64 - 1) as usize / BAND_ROWS;
+                for b in first..=last {
+                    buf.splats[b].push(splat);
+                    buf.attrs[b].push(attr);
+                }
+            }
+        });
+        let chunks = &self.chunks;
+        let rows = BAND_ROWS * w;
         let l0 = &mut self.maps.levels[0];
-        l0.vertex
-            .par_chunks_mut(w)
-            .zip(l0.normal.par_chunks_mut(w))
-            .zip(l0.intensity.par_chunks_mut(w))
-            .zip(self.index.par_chunks_mut(w))
+        self.zmin
+            .par_chunks_mut(rows)
+            .zip(self.key.par_chunks_mut(rows))
+            .zip(l0.vertex.par_chunks_mut(rows))
+            .zip(l0.normal.par_chunks_mut(rows))
+            .zip(l0.intensity.par_chunks_mut(rows))
+            .zip(self.index.par_chunks_mut(rows))
+            .zip(self.radius.par_chunks_mut(rows))
             .enumerate()
-            .for_each(|(v, (((vrow, nrow), irow), xrow))| {
-                for u in 0..w {
-                    let key = zbuf[v * w + u];
-                    if key == u64::MAX {
-                        vrow[u] = [0.0; 3];
-                        nrow[u] = [0.0; 3];
-                        irow[u] = f32::NAN;
-                        xrow[u] = NO_SURFEL;
-                        continue;
+            .for_each(|(b, ((((((zmin, key), vertex), normal), inten), index), radius))| {
+                let (r0, r1) = (b * BAND_ROWS, (b * BAND_ROWS + BAND_ROWS).min(h));
+                zmin.fill(u32::MAX);
+                for c in chunks {
+                    for s in &c.splats[b] {
+                        let zb = s.z.to_bits();
+                        for_footprint_in_rows(s.px, w, r0, r1, |j, _| zmin[j] = zmin[j].min(zb));
                     }
-                    let idx = (key & 0xffff_ffff) as usize;
-                    let s = &surfels[idx];
-                    vrow[u] = t_cw.apply(s.position);
-                    nrow[u] = t_cw.rotate(s.normal);
-                    xrow[u] = idx as u32;
-                    irow[u] = match intensity {
-                        PredictedIntensity::None => f32::NAN,
-                        PredictedIntensity::Label(scale) => {
-                            if (s.label as usize) < MAX_LABELS {
-                                s.label as f32 * scale
-                            } else {
-                                f32::NAN
+                }
+                // Pass 2 writes a pixel's maps whenever its key improves, so they end up holding the minimum
+                // key's surfel without a gather over the surfels afterwards.
+                key.fill(u64::MAX);
+                vertex.fill([0.0; 3]);
+                normal.fill([0.0; 3]);
+                inten.fill(f32::NAN);
+                index.fill(NO_SURFEL);
+                radius.fill(0.0);
+                for (ci, c) in chunks.iter().enumerate() {
+                    for (k, (s, a)) in c.splats[b].iter().zip(&c.attrs[b]).enumerate() {
+                        // Rank in the band: chunk, then position in the chunk's list, i.e. surfel order.
+                        let rank = ((ci as u64) << 24) | k as u64;
+                        let z = s.z;
+                        for_footprint_in_rows(s.px, w, r0, r1, |j, d2| {
+                            let near = f32::from_bits(zmin[j]);
+                            if z <= near + (0.01f32).max(0.02 * near) {
+                                let kj = (((d2 * 1e6) as u64) << 32) | rank;
+                                if kj < key[j] {
+                                    key[j] = kj;
+                                    vertex[j] = a.vertex;
+                                    normal[j] = a.normal;
+                                    inten[j] = a.intensity;
+                                    index[j] = a.index;
+                                    radius[j] = a.radius;
+                                }
                             }
-                        }
-                        PredictedIntensity::Grey => grey(s.color),
-                    };
+                        });
+                    }
                 }
             });
         let t_pyr = std::time::Instant::now();
@@ -235,5 +255,94 @@ impl Prediction {
         self.pyramid_ms = t_pyr.elapsed().as_secs_f64() * 1e3;
         self.t_world_camera = *t_world_camera;
         self.valid = true;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fusion::surfel::NO_LABEL;
+    use nalgebra::{Translation3, UnitQuaternion};
+    use rand::{Rng, SeedableRng};
+
+    /// Surfels on a few overlapping planes in front of the camera, more than the pixels (several per pixel,
+    /// as in a dense map), with noise so that near depths tie and compete.
+    fn scene(n: usize) -> Vec<Surfel> {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        (0..n)
+            .map(|k| {
+                let z = [0.8f32, 0.805, 1.2][k % 3] + rng.random_range(-0.002..0.002);
+                let (x, y) = (rng.random_range(-0.6..0.6) * z, rng.random_range(-0.45..0.45) * z);
+                Surfel {
+                    position: [x, y, z],
+                    radius: 0.002,
+                    normal: [0.0, 0.0, -1.0],
+                    confidence: 1.0,
+                    color: [0; 3],
+                    label: (k % 5) as u8,
+                    init_frame: 0,
+                    last_frame: 0,
+                    label_weights: [0.0; MAX_LABELS],
+                }
+            })
+            .chain(std::iter::once(Surfel {
+                label: NO_LABEL,
+                ..Surfel {
+                    position: [0.0, 0.0, -1.0], // behind the camera
+                    radius: 0.002,
+                    normal: [0.0, 0.0, 1.0],
+                    confidence: 1.0,
+                    color: [0; 3],
+                    label: 0,
+                    init_frame: 0,
+                    last_frame: 0,
+                    label_weights: [0.0; MAX_LABELS],
+                }
+            }))
+            .collect()
+    }
+
+    #[test]
+    fn view_does_not_depend_on_the_thread_count_and_keeps_the_nearest_layer() {
+        let cam = FusionCamera::new(&robots::Kinect1Rig::nominal().ir);
+        let surfels = scene(400_000);
+        let pose = Isometry3::from_parts(
+            Translation3::new(0.01, -0.02, 0.0),
+            UnitQuaternion::from_euler_angles(0.01, -0.02, 0.005),
+        );
+        let render = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut p = Prediction::new(&cam);
+            pool.install(|| p.render(&cam, &surfels, &pose, 0.3, PredictedIntensity::Label(1.0)));
+            p
+        };
+        let (a, b) = (render(1), render(3));
+        assert!(a.valid && b.valid);
+        assert_eq!(a.index, b.index);
+        assert_eq!(a.radius, b.radius);
+        let l = (&a.maps.levels[0], &b.maps.levels[0]);
+        assert_eq!(l.0.vertex, l.1.vertex);
+        assert_eq!(l.0.normal, l.1.normal);
+        assert!(l.0.intensity.iter().zip(&l.1.intensity).all(|(x, y)| x.to_bits() == y.to_bits()));
+        // Each pixel's maps are those of the surfel its index names, and a pixel that any near-layer surfel
+        // covers never shows the far layer at 1.2 m.
+        let t_cw = Rigid32::from_isometry(&pose.inverse());
+        let (w, h) = (cam.width(), cam.height());
+        let mut near_cover = vec![false; w * h];
+        for s in surfels.iter().filter(|s| s.position[2] < 1.0 && s.position[2] > 0.0) {
+            if let Some(px) = cam.project(t_cw.apply(s.position)) {
+                if px[0] > -1.0 && px[1] > -1.0 {
+                    for_footprint_in_rows(px, w, 0, h, |j, _| near_cover[j] = true);
+                }
+            }
+        }
+        let covered = a.index.iter().filter(|&&i| i != NO_SURFEL).count();
+        assert!(covered > 280_000, "{covered}");
+        for (j, &i) in a.index.iter().enumerate().filter(|(_, &i)| i != NO_SURFEL) {
+            let s = &surfels[i as usize];
+            assert!(!near_cover[j] || s.position[2] < 1.0, "pixel {j} shows the hidden layer");
+            assert_eq!(l.0.vertex[j], t_cw.apply(s.position));
+            assert_eq!(a.radius[j], s.radius);
+        }
     }
 }
