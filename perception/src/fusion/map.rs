@@ -32,6 +32,21 @@ pub struct Measurements<'a> {
     pub has_color: bool,
 }
 
+/// The predicted view as fusion associates with it: per level-0 pixel, the index of the surfel seen there
+/// ([`NO_SURFEL`]: none) and that surfel's position and unit normal in the predicted camera's frame
+/// (metres) and its radius (metres).
+#[derive(Clone, Copy, Debug)]
+pub struct PredictedSurfels<'a> {
+    /// Surfel index per pixel.
+    pub index: &'a [u32],
+    /// Surfel position per pixel, predicted camera frame, metres.
+    pub vertex: &'a [[f32; 3]],
+    /// Surfel normal per pixel, predicted camera frame.
+    pub normal: &'a [[f32; 3]],
+    /// Surfel radius per pixel, metres.
+    pub radius: &'a [f32],
+}
+
 /// Counts of one fusion step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct FuseStats {
@@ -130,20 +145,22 @@ impl SurfelMap {
         self.meas = vec![Measurement::default(); w * h];
     }
 
-    /// Fuses one frame taken at `t_world_cur` (`T_world_ir`). `index` is the predicted view's surfel index
-    /// map, rendered at `t_world_pred` (empty: no prediction, every measurement makes a surfel). `status` is a
-    /// per-pixel scratch buffer.
+    /// Fuses one frame taken at `t_world_cur` (`T_world_ir`). `pred` is the predicted view rendered at
+    /// `t_world_pred` from this map as it is now (`None`: no prediction, every measurement makes a surfel).
+    /// `status` is a per-pixel scratch buffer.
     ///
     /// Association is radius-aware: a measurement fuses into a surfel of the 3x3 index-map neighbourhood of
     /// its predicted pixel when it lies on the surfel's disc (within the depth-noise tolerance along the
     /// normal and 1.5 radii across it) with normals within `fuse_max_angle_rad`; of several, the laterally
-    /// nearest; each surfel takes its laterally nearest measurement only.
+    /// nearest; each surfel takes its laterally nearest measurement only. The tests run in the predicted
+    /// camera's frame on the view's per-pixel surfel maps (contiguous rows) instead of on the surfels
+    /// themselves (scattered over the map).
     #[allow(clippy::too_many_arguments)]
     pub fn fuse(
         &mut self,
         camera: &FusionCamera,
         m: &Measurements,
-        index: &[u32],
+        pred: Option<&PredictedSurfels>,
         t_world_pred: &Isometry3<f64>,
         t_world_cur: &Isometry3<f64>,
         frame: u32,
@@ -155,14 +172,15 @@ impl SurfelMap {
         let cur = Rigid32::from_isometry(t_world_cur);
         let rel = Rigid32::from_isometry(&(t_world_pred.inverse() * t_world_cur));
         let cos_max = params.fuse_max_angle_rad.cos();
-        let have_pred = !index.is_empty();
+        let have_pred = pred.is_some();
+        let empty = PredictedSurfels { index: &[], vertex: &[], normal: &[], radius: &[] };
+        let pm = pred.unwrap_or(&empty);
         let f = 0.5 * (camera.levels[0].fx + camera.levels[0].fy);
         let radius_k = std::f32::consts::SQRT_2 / f;
         if self.claims.len() < self.surfels.len() {
             self.claims.resize_with(self.surfels.len(), || AtomicU64::new(u64::MAX));
         }
         let claims = &self.claims[..self.surfels.len()];
-        let surfels = &self.surfels;
         let weights = &self.weights;
         let matched: usize = status
             .par_chunks_mut(w)
@@ -192,7 +210,9 @@ impl SurfelMap {
                         continue;
                     }
                     let tol = params.fuse_min_distance_m.max(3.0 * params.depth_noise_k * z * z);
+                    // The measurement in the predicted view's camera frame.
                     let p_pred = rel.apply(pc);
+                    let n_pred = rel.rotate(n);
                     let mut best: Option<(u32, u32)> = None;
                     if let Some(px) = camera.project(p_pred) {
                         if px[0] >= -0.5 && px[1] >= -0.5 {
@@ -201,18 +221,19 @@ impl SurfelMap {
                                 if pu < 0 || pv < 0 || pu >= w as i64 || pv >= h as i64 {
                                     return None;
                                 }
-                                let s_idx = index[pv as usize * w + pu as usize];
+                                let j = pv as usize * w + pu as usize;
+                                let s_idx = pm.index[j];
                                 if s_idx == NO_SURFEL {
                                     return None;
                                 }
-                                let s = &surfels[s_idx as usize];
-                                let d = sub(meas.p, s.position);
-                                let dn = dot(d, s.normal);
-                                if dn.abs() > tol || dot(meas.n, s.normal) < cos_max {
+                                let sn = pm.normal[j];
+                                let d = sub(p_pred, pm.vertex[j]);
+                                let dn = dot(d, sn);
+                                if dn.abs() > tol || dot(n_pred, sn) < cos_max {
                                     return None;
                                 }
                                 let lat2 = (dot(d, d) - dn * dn).max(0.0);
-                                let reach = 1.5 * s.radius.max(meas.radius);
+                                let reach = 1.5 * pm.radius[j].max(meas.radius);
                                 if lat2 > reach * reach {
                                     return None;
                                 }

@@ -13,7 +13,7 @@ use serde::Serialize;
 use super::camera::FusionCamera;
 use super::error::FusionError;
 use super::filter::BilateralFilter;
-use super::map::{FuseStats, Measurements, SurfelMap};
+use super::map::{FuseStats, Measurements, PredictedSurfels, SurfelMap};
 use super::params::{FusionParams, InitMode, TrackingMode};
 use super::predict::{grey, PredictedIntensity, Prediction};
 use super::pyramid::MapPyramid;
@@ -435,12 +435,17 @@ impl Fusion {
             colors: &self.colors,
             has_color,
         };
-        let index: &[u32] = if self.prediction.valid { &self.prediction.index } else { &[] };
+        let pred = PredictedSurfels {
+            index: &self.prediction.index,
+            vertex: &self.prediction.maps.levels[0].vertex,
+            normal: &self.prediction.maps.levels[0].normal,
+            radius: &self.prediction.radius,
+        };
         let t_pred = self.prediction.t_world_camera;
         let mut stats: FuseStats = self.map.fuse(
             &self.camera,
             &measurements,
-            index,
+            self.prediction.valid.then_some(&pred),
             &t_pred,
             &pose,
             self.frame,
