@@ -32,6 +32,7 @@ pub fn dylib_path(dylib: Option<&Path>) -> Option<PathBuf> {
 #[derive(Debug)]
 pub struct OrtBackend {
     session: Session,
+    threads: usize,
 }
 
 impl OrtBackend {
@@ -60,7 +61,14 @@ impl OrtBackend {
             .map_err(|e| fail(e.to_string()))?
             .commit_from_file(path)
             .map_err(|e| fail(e.to_string()))?;
-        Ok(CnnSegmenter::with_backend(spec, OrtBackend { session }))
+        Ok(CnnSegmenter::with_backend(spec, OrtBackend { session, threads: intra_threads.max(1) }))
+    }
+}
+
+impl OrtBackend {
+    /// Intra-op threads of the session.
+    pub fn threads(&self) -> usize {
+        self.threads
     }
 }
 

@@ -1,5 +1,6 @@
 //! `dsr bench pipeline`: per-stage timings of the whole loop in one run, on the default scene's head sweep:
-//! render (noisy Kinect1 capture), segment (the CNN, pure-Rust interpreter), fuse (surfel fusion of the frame),
+//! render (noisy Kinect1 capture), segment (the CNN: pure-Rust interpreter, or ONNX Runtime with
+//! `--segmenter ort` in a build with the `ort` feature), fuse (surfel fusion of the frame),
 //! map extraction, crop, candidates (built once, then cached), ICP (SegICP on one frame and on the fused map),
 //! an IK step (differential IK QP) and a physics step (rapier, 1 kHz); then the frame rate of the SegICP-DSR
 //! perception loop (segment + fuse + crop + register on the map) and of the single-frame SegICP loop
@@ -11,11 +12,12 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
-use clap::Args;
+use clap::{Args, ValueEnum};
+use image::{GrayImage, RgbImage};
 use nalgebra::Isometry3;
 use perception::fusion::io::{map_to_cloud, REGISTRATION_MIN_CONFIDENCE};
 use perception::fusion::{FrameInput, Fusion, SensorSetup};
-use perception::segmentation::CnnSegmenter;
+use perception::segmentation::{CnnSegmenter, PureRustBackend, SegmentationError};
 use scenes::Scene;
 use serde::Serialize;
 use sim::physics::setup::world_from_scene;
@@ -37,6 +39,14 @@ pub struct PipelineBenchArgs {
     /// The segmentation model.
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/models/segnet.onnx"))]
     pub model: PathBuf,
+    /// The inference engine of the segmentation network: the pure-Rust interpreter, or ONNX Runtime (needs a
+    /// build with `--features ort` and `ORT_DYLIB_PATH`, see README).
+    #[arg(long, value_enum, default_value_t = SegmenterEngine::Rust)]
+    pub segmenter: SegmenterEngine,
+    /// ONNX Runtime intra-op threads (`--segmenter ort` only; 1 is faster than 2 on the shared 2-core machine,
+    /// where ORT's spinning worker competes with the loop's rayon threads).
+    #[arg(long, default_value_t = 1)]
+    pub ort_threads: usize,
     /// Diff-IK steps timed.
     #[arg(long, default_value_t = 300)]
     pub ik_calls: usize,
@@ -46,6 +56,57 @@ pub struct PipelineBenchArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Which engine runs the segmentation network.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SegmenterEngine {
+    /// The pure-Rust ONNX interpreter (perception::segmentation::onnx).
+    Rust,
+    /// ONNX Runtime, loaded from `ORT_DYLIB_PATH` (feature `ort`).
+    Ort,
+}
+
+/// The loaded network on the chosen engine.
+enum Cnn {
+    Rust(CnnSegmenter<PureRustBackend>),
+    #[cfg(feature = "ort")]
+    Ort(CnnSegmenter<perception::segmentation::OrtBackend>),
+}
+
+impl Cnn {
+    fn load(args: &PipelineBenchArgs) -> anyhow::Result<Self> {
+        let what = || format!("loading the segmentation model {}", args.model.display());
+        match args.segmenter {
+            SegmenterEngine::Rust => Ok(Cnn::Rust(CnnSegmenter::load(&args.model).with_context(what)?)),
+            #[cfg(feature = "ort")]
+            SegmenterEngine::Ort => Ok(Cnn::Ort(
+                perception::segmentation::OrtBackend::load(&args.model, None, args.ort_threads)
+                    .with_context(what)?,
+            )),
+            #[cfg(not(feature = "ort"))]
+            SegmenterEngine::Ort => anyhow::bail!(
+                "--segmenter ort needs a build with the `ort` feature (cargo build --release --features ort) \
+                 and ORT_DYLIB_PATH set to libonnxruntime (README, tools/ort/install.sh)"
+            ),
+        }
+    }
+
+    fn engine(&self) -> String {
+        match self {
+            Cnn::Rust(_) => "pure Rust".into(),
+            #[cfg(feature = "ort")]
+            Cnn::Ort(c) => format!("ONNX Runtime, {} intra-op threads", c.backend().threads()),
+        }
+    }
+
+    fn segment_rgb(&mut self, rgb: &RgbImage) -> Result<GrayImage, SegmentationError> {
+        match self {
+            Cnn::Rust(c) => c.segment_rgb(rgb),
+            #[cfg(feature = "ort")]
+            Cnn::Ort(c) => c.segment_rgb(rgb),
+        }
+    }
 }
 
 /// One stage's timing.
@@ -120,8 +181,7 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
     anyhow::ensure!(args.frames >= 2, "--frames must be at least 2 (the first is a warm-up)");
     let scene = Scene::resolve("oil_change").context("the default scene")?;
     let mut session = SimSession::new(&scene, args.seed, true)?;
-    let mut cnn = CnnSegmenter::load(&args.model)
-        .with_context(|| format!("loading the segmentation model {}", args.model.display()))?;
+    let mut cnn = Cnn::load(args)?;
     let camera = CameraBelief::oracle(&session.device);
     let t0 = Instant::now();
     let perceiver = Perceiver::with_camera(&camera, LabelSource::Cnn, session.inst.robot.t_world_base)?;
@@ -241,10 +301,11 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         .unwrap_or_default();
     Ok(PipelineBench {
         setup: format!(
-            "oil_change seed {}, {} frames of the head sweep (first not counted), CNN labels (pure Rust), ORACLE \
+            "oil_change seed {}, {} frames of the head sweep (first not counted), CNN labels ({}), ORACLE \
              calibration, {} tracked objects",
             args.seed,
             args.frames,
+            cnn.engine(),
             n_obj
         ),
         threads: rayon::current_num_threads(),
