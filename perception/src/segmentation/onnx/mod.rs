@@ -1,7 +1,8 @@
 //! A small, exact ONNX interpreter in pure Rust for the operators the segmentation networks use
 //! ([`ops::SUPPORTED_OPS`]): the model file is decoded with prost ([`proto`]), initializers and `Constant`
 //! nodes become tensors once at load, and [`OnnxModel::run`] evaluates the nodes in file order (ONNX requires
-//! topological order), freeing every intermediate after its last use. Convolutions are im2col + GEMM
+//! topological order), returning every intermediate to the model's buffer pool after its last use.
+//! Convolutions are Winograd F(2x2, 3x3) (stride-1 3x3 kernels on 16+ channels) or im2col, each with GEMMs
 //! (`matrixmultiply`) over bands of output rows in parallel (rayon).
 //!
 //! Anything outside the supported subset (another operator, an attribute value not implemented, external
