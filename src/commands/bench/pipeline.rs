@@ -68,6 +68,8 @@ pub enum SegmenterEngine {
 }
 
 /// The loaded network on the chosen engine.
+// One value per bench run: the size difference between the engines does not matter.
+#[allow(clippy::large_enum_variant)]
 enum Cnn {
     Rust(CnnSegmenter<PureRustBackend>),
     #[cfg(feature = "ort")]
