@@ -15,6 +15,7 @@ use perception::calibration::Calibration;
 use perception::candidates::CandidateParams;
 use perception::cloud::{crop_label, main_part, DepthParams, DepthProjector, MainPartParams, PointCloud};
 use perception::registration::{ObjectModel, PoseEstimate, SegIcp, SegIcpParams};
+use rayon::prelude::*;
 use robots::models::system;
 use robots::sensor::{Frame, JointState};
 use robots::{Kinect1Device, Kinect1Rig, SystemModel};
@@ -254,8 +255,10 @@ impl Perceiver {
         previous: &[Option<Isometry3<f64>>],
     ) -> Vec<ObjectEstimate> {
         let t_cloud_world = t_world_cloud.inverse();
+        // The objects in parallel: each estimate is independent of the others, and a warm-started one refines a
+        // single hypothesis, mostly on one thread; run one after another they left the second core idle.
         self.models
-            .iter()
+            .par_iter()
             .enumerate()
             .map(|(i, model)| {
                 let prev = previous
