@@ -227,9 +227,20 @@ impl Perceiver {
         labels: &GrayImage,
         previous: &[Option<Isometry3<f64>>],
     ) -> anyhow::Result<Vec<ObjectEstimate>> {
-        let t_world_rgb = self.t_world_rgb(&frame.joints)?;
         let cloud = self.frame_cloud(frame, labels)?;
-        Ok(self.register_all(&cloud, &t_world_rgb, previous))
+        self.register_frame(&cloud, &frame.joints, previous)
+    }
+
+    /// SegICP on a frame's labelled cloud ([`Perceiver::frame_cloud`], RGB camera frame) taken at `joints`: the
+    /// registration half of [`Perceiver::single_frame`].
+    pub fn register_frame(
+        &self,
+        cloud: &PointCloud,
+        joints: &JointState,
+        previous: &[Option<Isometry3<f64>>],
+    ) -> anyhow::Result<Vec<ObjectEstimate>> {
+        let t_world_rgb = self.t_world_rgb(joints)?;
+        Ok(self.register_all(cloud, &t_world_rgb, previous))
     }
 
     /// The label ids of the tracked objects' crops ([`TRACKED_OBJECTS`] order): all that [`Perceiver::fused`]

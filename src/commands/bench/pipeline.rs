@@ -166,7 +166,8 @@ fn ms_since(t0: Instant) -> f64 {
     t0.elapsed().as_secs_f64() * 1e3
 }
 
-/// Crop and ICP (SegICP total) ms summed over the objects of one registration pass.
+/// Crop and ICP (SegICP total) ms summed over the objects of one registration pass (the objects run in
+/// parallel, so the sums can exceed the pass's wall time; the loop rates use wall times).
 fn split(estimates: &[ObjectEstimate]) -> (f64, f64) {
     let mut crop = 0.0;
     let mut icp = 0.0;
@@ -217,14 +218,16 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         let labels = cnn.segment_rgb(&frame.rgb).with_context(|| format!("segmenting frame {i}"))?;
         let segment = ms_since(t0);
         let t0 = Instant::now();
-        let single = perceiver.single_frame(&frame, &labels, &previous)?;
+        let cloud = perceiver.frame_cloud(&frame, &labels)?;
+        let depth_to_points = ms_since(t0);
+        let single = perceiver.register_frame(&cloud, &frame.joints, &previous)?;
         let segicp = ms_since(t0);
         for (k, e) in single.iter().enumerate() {
             previous[k] = e.t_world_object.as_ref().ok().copied();
         }
         let (crop_f, icp_f) = split(&single);
         // The depth-to-points pass is part of the frame's crop.
-        let crop_f = crop_f + (segicp - single.iter().map(|e| e.ms).sum::<f64>()).max(0.0);
+        let crop_f = crop_f + depth_to_points;
         let t0 = Instant::now();
         let t_world_ir_prior = perceiver.t_world_ir(&frame.joints)?;
         if i == 0 {
