@@ -115,6 +115,24 @@ pub fn plan_funnel_insertion(
         hull_shape("held:funnel", &funnel_mesh())?,
     );
     let mut ik = crate::ik::IkSolver::new(super::plan::inset_chain(&arm.chain_tcp), settings.ik.clone());
+    // The plan from the pose above the port at rotation `yaw` about the port axis (IK answer `q_above`).
+    let plan_from = |yaw: f64, q_above: &[f64]| {
+        let mut free = held.clone();
+        let mut b = PlanBuilder::new("funnel insertion", arm, settings, q_start);
+        b.approach(q_above, &mut free)?;
+        let mut inserting = held.clone();
+        inserting.allow_contact("held:funnel", engine_name);
+        let tip_goal = tip_pose(&t_world_port, params.insertion_depth_m, yaw);
+        b.line("insert", &(t_base_world * tip_goal * t_tcp_tip.inverse()), &mut inserting)?;
+        b.dwell("hold", params.hold_s, &mut inserting)?;
+        Ok::<_, PlanningError>(InsertionPlan {
+            q_inserted: b.q.clone(),
+            plan: b.plan,
+            t_world_port,
+            t_world_tip_inserted: tip_goal,
+            yaw_rad: yaw,
+        })
+    };
     let mut last_err = PlanningError::PlanFailed {
         plan: "funnel insertion".into(),
         reason: "no IK solution above the port".into(),
@@ -137,24 +155,7 @@ pub fn plan_funnel_insertion(
         }
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
         for (_, yaw, q_above) in candidates {
-            let attempt = (|| {
-                let mut free = held.clone();
-                let mut b = PlanBuilder::new("funnel insertion", arm, settings, q_start);
-                b.approach(&q_above, &mut free)?;
-                let mut inserting = held.clone();
-                inserting.allow_contact("held:funnel", engine_name);
-                let tip_goal = tip_pose(&t_world_port, params.insertion_depth_m, yaw);
-                b.line("insert", &(t_base_world * tip_goal * t_tcp_tip.inverse()), &mut inserting)?;
-                b.dwell("hold", params.hold_s, &mut inserting)?;
-                Ok::<_, PlanningError>(InsertionPlan {
-                    q_inserted: b.q.clone(),
-                    plan: b.plan,
-                    t_world_port,
-                    t_world_tip_inserted: tip_goal,
-                    yaw_rad: yaw,
-                })
-            })();
-            match attempt {
+            match plan_from(yaw, &q_above) {
                 Ok(p) => return Ok(p),
                 Err(e) => last_err = e,
             }
