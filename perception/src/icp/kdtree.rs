@@ -380,11 +380,13 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
+    /// Squared distance (m²), the brute-force reference the tree's answers must equal exactly.
+    fn d2(a: &[f64; 3], q: &[f64; 3]) -> f64 {
+        (a[0] - q[0]).powi(2) + (a[1] - q[1]).powi(2) + (a[2] - q[2]).powi(2)
+    }
+
     fn brute(p: &[[f64; 3]], q: &[f64; 3], max_d2: f64) -> Option<f64> {
-        p.iter()
-            .map(|a| (a[0] - q[0]).powi(2) + (a[1] - q[1]).powi(2) + (a[2] - q[2]).powi(2))
-            .filter(|&d| d <= max_d2)
-            .min_by(f64::total_cmp)
+        p.iter().map(|a| d2(a, q)).filter(|&d| d <= max_d2).min_by(f64::total_cmp)
     }
 
     #[test]
@@ -400,17 +402,13 @@ mod tests {
             let q = [rng.random::<f64>() * 0.2, rng.random::<f64>() * 0.2, rng.random::<f64>() * 0.02];
             for (k, r) in [(1usize, 0.01f64), (30, 0.01), (30, 0.003), (7, f64::INFINITY)] {
                 tree.k_nearest_within(&q, k, r * r, &mut out);
-                let mut want: Vec<f64> = pts
-                    .iter()
-                    .map(|a| (a[0] - q[0]).powi(2) + (a[1] - q[1]).powi(2) + (a[2] - q[2]).powi(2))
-                    .filter(|&d| d <= r * r)
-                    .collect();
+                let mut want: Vec<f64> = pts.iter().map(|a| d2(a, &q)).filter(|&d| d <= r * r).collect();
                 want.sort_by(f64::total_cmp);
                 want.truncate(k);
                 assert_eq!(out.iter().map(|e| e.0).collect::<Vec<_>>(), want, "k {k} r {r}");
                 for &(d, i) in &out {
                     let p = pts[i as usize];
-                    assert_eq!((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2), d);
+                    assert_eq!(d2(&p, &q), d);
                 }
             }
         }
@@ -447,7 +445,7 @@ mod tests {
                 assert_eq!(got.map(|g| g.1), want, "query {q:?} gate {max_d2}");
                 if let Some((i, d)) = got {
                     let p = pts[i];
-                    assert_eq!((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2), d);
+                    assert_eq!(d2(&p, &q), d);
                     assert_eq!(tree.ids[h as usize] as usize, i);
                 } else {
                     assert_eq!(h, u32::MAX);
@@ -483,8 +481,7 @@ mod tests {
                 assert_eq!(got.map(|g| g.1), want, "query {q:?} gate {max_d2}");
                 if let Some((i, d)) = got {
                     let p = pts[i];
-                    let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
-                    assert_eq!(d2, d);
+                    assert_eq!(d2(&p, &q), d);
                 }
                 if let Some((j, d)) = tree.nearest_approx_within(&q, max_d2) {
                     assert!(d >= want.unwrap_or(f64::INFINITY) && d <= max_d2);

@@ -276,6 +276,16 @@ pub fn case_20k_resampled(
     let truth_scene = random_pose(rng, 5.0, 0.02);
     let (pts, _) = sample_surface(part, 20_000, seed ^ (100 + i as u64));
     let source = make_scene(&pts, &truth_scene, rng);
+    scene_onto_model(source, model, &truth_scene)
+}
+
+/// The scene-to-model cases: `source` (the scene, posed at `truth_scene`) onto the model `(points, normals)`
+/// from the identity.
+fn scene_onto_model(
+    source: Vec<Point3<f64>>,
+    model: &(Vec<Point3<f64>>, Vec<Vector3<f64>>),
+    truth_scene: &Isometry3<f64>,
+) -> IcpCase {
     IcpCase {
         source,
         target_points: model.0.clone(),
@@ -283,6 +293,11 @@ pub fn case_20k_resampled(
         init: Isometry3::identity(),
         truth: truth_scene.inverse(),
     }
+}
+
+/// The dense scenes' surface sample: enough points on `part` that 150k remain after the 70 % view cut.
+fn dense_sample(part: &PreparedMesh, seed: u64) -> Vec<Point3<f64>> {
+    sample_surface(part, (150_000.0f64 / 0.7).round() as usize, seed).0
 }
 
 /// Peer protocol, `150k scene -> 5k model`: trial `i`.
@@ -294,16 +309,10 @@ pub fn case_150k_scene(
     i: usize,
 ) -> IcpCase {
     let truth_scene = random_pose(rng, 5.0, 0.02);
-    let (pts, _) = sample_surface(part, (150_000.0f64 / 0.7).round() as usize, seed ^ (1000 + i as u64));
+    let pts = dense_sample(part, seed ^ (1000 + i as u64));
     let mut source = make_scene(&pts, &truth_scene, rng);
     source.truncate(150_000);
-    IcpCase {
-        source,
-        target_points: model.0.clone(),
-        target_normals: model.1.clone(),
-        init: Isometry3::identity(),
-        truth: truth_scene.inverse(),
-    }
+    scene_onto_model(source, model, &truth_scene)
 }
 
 /// Peer protocol, `5k candidate -> 150k scene` (SegICP's direction on a dense scene): trial `i`. The source is
@@ -318,7 +327,7 @@ pub fn case_candidate_to_150k_scene(
     i: usize,
 ) -> IcpCase {
     let truth_scene = random_pose(rng, 5.0, 0.02);
-    let (pts, _) = sample_surface(part, (150_000.0f64 / 0.7).round() as usize, seed ^ (2000 + i as u64));
+    let pts = dense_sample(part, seed ^ (2000 + i as u64));
     let (mut target, dir) = make_scene_seen(&pts, &truth_scene, rng);
     target.truncate(150_000);
     let source = keep_seen(&model.0, &dir).into_iter().map(|k| model.0[k]).collect();
