@@ -7,7 +7,7 @@ use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use physics_support::*;
 use scenes::objects::ObjectKind;
 use sim::physics::setup::object_of_kind;
-use sim::physics::GripperAction;
+use sim::physics::{GripperAction, PhysicsParams};
 
 #[test]
 fn dropped_object_settles_without_drift() {
@@ -30,23 +30,35 @@ fn dropped_object_settles_without_drift() {
     assert!(turn < 1e-3);
 }
 
-fn scripted_run(seconds: f64) -> Vec<u64> {
+/// Descends above the cap and closes the gripper in the air (the fingers run from the open stop to the
+/// closed one) for `seconds`; the state bits and the gripper opening (m) at the end.
+fn scripted_run(seconds: f64, params: PhysicsParams) -> (Vec<u64>, f64) {
     let system = robots::models::system();
-    let mut w = task_world(true, vec![]);
+    let mut w = task_world_with(true, vec![], &Q_READY, params);
     let p = (t_world_port() * scenes::objects::cap::t_cap_grasp()).translation.vector;
     let mut plan = CartesianPlan::new(Q_READY);
     plan.move_to(top_down(p + Vector3::new(0.0, 0.0, 0.12)), 0.3).gripper(GripperAction::Close);
     let _ = &system;
     w.set_plan(plan.build()).unwrap();
     w.run_for(seconds);
-    w.state_bits()
+    (w.state_bits(), w.gripper_opening_m().unwrap())
 }
 
 #[test]
 fn same_inputs_give_bitwise_identical_states() {
-    let a = scripted_run(1.5);
-    let b = scripted_run(1.5);
+    let a = scripted_run(1.5, PhysicsParams::default());
+    let b = scripted_run(1.5, PhysicsParams::default());
     assert_eq!(a, b);
+}
+
+#[test]
+fn limits_only_near_them_change_nothing() {
+    // The fingers leave the open stop and reach the closed one: both limits go in and out of the solver.
+    let near = PhysicsParams { limits_near_only: true, ..PhysicsParams::default() };
+    let always = PhysicsParams { limits_near_only: false, ..PhysicsParams::default() };
+    let (a, opening) = scripted_run(4.0, near);
+    assert!(opening < 1e-3, "the gripper did not close: {opening} m");
+    assert_eq!(a, scripted_run(4.0, always).0);
 }
 
 #[test]

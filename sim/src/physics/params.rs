@@ -58,7 +58,26 @@ pub struct PhysicsParams {
     pub sleep_angular_rps: f64,
     /// Time below both thresholds before an object sleeps (s).
     pub sleep_after_s: f64,
+    /// Hand a joint's limit to the solver only while the joint is near it (within [`LIMIT_MARGIN_RAD`] /
+    /// [`LIMIT_MARGIN_M`] plus [`LIMIT_LOOKAHEAD_STEPS`] steps at its current speed). Far from its limits a
+    /// rapier limit constraint has zero impulse bounds and does nothing but cost a mass-matrix solve and
+    /// solver sweeps, so the motion is the same bit for bit (`physics_world` tests it); off: every limit is
+    /// always in the solver.
+    #[serde(default = "yes")]
+    pub limits_near_only: bool,
 }
+
+fn yes() -> bool {
+    true
+}
+
+/// Distance to a revolute joint's limit under which the limit is in the solver (rad), see
+/// [`PhysicsParams::limits_near_only`].
+pub const LIMIT_MARGIN_RAD: f64 = 0.02;
+/// Distance to a prismatic joint's limit under which the limit is in the solver (m).
+pub const LIMIT_MARGIN_M: f64 = 0.002;
+/// Steps of travel at the joint's current speed added to the limit margin.
+pub const LIMIT_LOOKAHEAD_STEPS: f64 = 4.0;
 
 impl Default for PhysicsParams {
     fn default() -> Self {
@@ -87,6 +106,7 @@ impl Default for PhysicsParams {
             sleep_linear_mps: 1e-3,
             sleep_angular_rps: 1e-2,
             sleep_after_s: 0.2,
+            limits_near_only: true,
         }
     }
 }

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::convert::{iso_from_rapier, iso_to_rapier, mat3_to_rapier, vec_from_rapier, vec_to_rapier};
 use super::error::PhysicsError;
 use super::objects::ObjectSpec;
-use super::params::PhysicsParams;
+use super::params::{PhysicsParams, LIMIT_LOOKAHEAD_STEPS, LIMIT_MARGIN_M, LIMIT_MARGIN_RAD};
 use super::plan::{ControlPlan, GripperAction};
 use super::robot::{BodyRole, MovingJointKind, RobotSpec};
 
@@ -483,6 +483,7 @@ impl PhysicsWorld {
             qd_buf: Vec::new(),
         };
         world.apply_controls();
+        world.update_limit_set();
         Ok(world)
     }
 
@@ -621,9 +622,46 @@ impl PhysicsWorld {
         }
     }
 
+    /// Puts each limited joint's limit in the solver only while the joint is near it (see
+    /// [`PhysicsParams::limits_near_only`]); with the option off, every limit stays in.
+    fn update_limit_set(&mut self) {
+        let dt = self.params.dt;
+        for (b, body) in self.robot.bodies.iter().enumerate() {
+            let Some(j) = &body.joint else { continue };
+            if !(j.lower.is_finite() && j.upper.is_finite()) {
+                continue;
+            }
+            let Some(h) = self.robot_joints[b] else { continue };
+            let Some((mb, id)) = self.rapier.multibody_joints.get_mut(h) else { continue };
+            let (axis, coord, margin) = match j.kind {
+                MovingJointKind::Revolute => (JointAxis::AngX, 3, LIMIT_MARGIN_RAD),
+                MovingJointKind::Prismatic => (JointAxis::LinX, 0, LIMIT_MARGIN_M),
+            };
+            let near = match mb.link(id) {
+                Some(link) if self.params.limits_near_only => {
+                    let q = link.joint().coords()[coord];
+                    let qd = mb.joint_velocity(link).iter().next().copied().unwrap_or(0.0);
+                    let reach = margin + LIMIT_LOOKAHEAD_STEPS * qd.abs() * dt;
+                    // A NaN coordinate keeps the limit in.
+                    !(q - j.lower >= reach && j.upper - q >= reach)
+                }
+                _ => true,
+            };
+            if let Some(link) = mb.link_mut(id) {
+                let d = &mut link.joint.data;
+                if near {
+                    d.limit_axes.insert(axis.into());
+                } else {
+                    d.limit_axes.remove(axis.into());
+                }
+            }
+        }
+    }
+
     /// Advances one step (dt) under the controller.
     pub fn step(&mut self) {
         self.apply_controls();
+        self.update_limit_set();
         self.rapier.step();
         self.time_s += self.params.dt;
         self.steps += 1;

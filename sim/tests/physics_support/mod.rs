@@ -41,6 +41,16 @@ pub fn task_world(with_cap: bool, extra: Vec<sim::physics::ObjectSpec>) -> Physi
 
 /// [`task_world`] with the arm starting at `q0`.
 pub fn task_world_at(with_cap: bool, extra: Vec<sim::physics::ObjectSpec>, q0: &[f64; 7]) -> PhysicsWorld {
+    task_world_with(with_cap, extra, q0, PhysicsParams::default())
+}
+
+/// [`task_world_at`] with the given physics parameters.
+pub fn task_world_with(
+    with_cap: bool,
+    extra: Vec<sim::physics::ObjectSpec>,
+    q0: &[f64; 7],
+    params: PhysicsParams,
+) -> PhysicsWorld {
     let system = robots::models::system();
     let mut objects = vec![
         object_of_kind("table", &ObjectKind::Table, t_world_table()),
@@ -55,7 +65,7 @@ pub fn task_world_at(with_cap: bool, extra: Vec<sim::physics::ObjectSpec>, q0: &
     }
     objects.extend(extra);
     let spec = system_world(&system, Isometry3::identity(), HEAD, q0, objects).unwrap();
-    PhysicsWorld::new(&spec, PhysicsParams::default()).unwrap()
+    PhysicsWorld::new(&spec, params).unwrap()
 }
 
 /// System configuration with the fixture head, arm `q`, gripper open.
