@@ -30,6 +30,27 @@ fn dropped_object_settles_without_drift() {
     assert!(turn < 1e-3);
 }
 
+#[test]
+fn a_flat_wrench_rests_without_walking() {
+    // A thin steel wrench laid flat on the table: its 23-gon underside must carry it (it rocked on one end of
+    // that face and walked 10 mm in 3 s while parry touched it with the face's first four vertices only).
+    let kind = ObjectKind::Wrench { length: 0.2 };
+    let t = Isometry3::from_parts(
+        nalgebra::Translation3::new(0.95, -0.3, 0.72 + 0.002),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, -0.8),
+    );
+    let mut w = task_world(false, vec![object_of_kind("wrench", &kind, t)]);
+    w.run_for(0.5);
+    let settled = w.object_pose("wrench").unwrap();
+    w.run_for(3.0);
+    let end = w.object_pose("wrench").unwrap();
+    let drift = (end.translation.vector - settled.translation.vector).norm();
+    let turn = end.rotation.angle_to(&settled.rotation);
+    eprintln!("wrench drift over 3 s: {:.4} mm, {:.5} deg", drift * 1e3, turn.to_degrees());
+    assert!(drift < 1e-4, "drift {:.4} mm", drift * 1e3);
+    assert!(turn < 1e-3);
+}
+
 /// Descends above the cap and closes the gripper in the air (the fingers run from the open stop to the
 /// closed one) for `seconds`; the state bits and the gripper opening (m) at the end.
 fn scripted_run(seconds: f64, params: PhysicsParams) -> (Vec<u64>, f64) {

@@ -7,7 +7,8 @@
 //! - cap: the plug and the knurled grip as two cylinders;
 //! - funnel: the bowl as a thin conical shell of wedges, the collar (a prism with flats under the pads),
 //!   taper and spout as solid pieces (their outer surfaces are what touches anything);
-//! - table: its top slab; everything else: the hull of its mesh's support points in 64 directions.
+//! - table: its top slab; everything else: the hull of its mesh's support points in 64 directions, its faces
+//!   cut to four vertices (parry's contact polygon).
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use scenes::objects::{cap, engine, funnel, table, ObjectKind};
@@ -171,6 +172,37 @@ mod tests {
             assert!(inside(wall), "no wall at angle {k}0°");
         }
         assert!(inside(t_port * Point3::new(0.0, 0.0, -engine::PORT_DEPTH_M - 0.002)), "no bore floor");
+    }
+
+    #[test]
+    fn clutter_hulls_touch_with_whole_faces() {
+        // Every face of a clutter hull has at most four vertices (parry's contact polygon), and the wrench's
+        // flat underside still spans most of its length (the largest quad inside the outline: 85 %).
+        let length = 0.2;
+        for kind in [
+            ObjectKind::Wrench { length },
+            ObjectKind::OilBottle,
+            ObjectKind::Box { size: [0.06, 0.04, 0.05] },
+            ObjectKind::Rag { size: 0.12, seed: 0 },
+        ] {
+            let pieces = pieces_for(&kind);
+            for piece in &pieces {
+                let (_, shape) = piece.to_rapier().unwrap();
+                let poly = shape.as_convex_polyhedron().unwrap();
+                let most = poly.faces().iter().map(|f| f.num_vertices_or_edges).max().unwrap();
+                assert!(
+                    most as usize <= super::super::objects::CONTACT_FACE_VERTICES,
+                    "{kind:?}: a {most}-gon"
+                );
+            }
+            if let ObjectKind::Wrench { .. } = kind {
+                let ConvexGeometry::Hull { points } = &pieces[0].geometry else { panic!("not a hull") };
+                let bottom: Vec<f64> = points.iter().filter(|p| p.z < 1e-9).map(|p| p.x).collect();
+                let span = bottom.iter().cloned().fold(f64::MIN, f64::max)
+                    - bottom.iter().cloned().fold(f64::MAX, f64::min);
+                assert!(span > 0.8 * length, "underside spans {span} m of {length} m");
+            }
+        }
     }
 
     #[test]

@@ -5,6 +5,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use scenes::ObjectClass;
 use serde::{Deserialize, Serialize};
 
+use super::convert::{point_from_rapier, point_to_rapier, vec_from_rapier};
 use super::error::PhysicsError;
 use super::shapes::{ConvexGeometry, ConvexPiece};
 
@@ -119,7 +120,8 @@ pub const REDUCED_HULL_DIRECTIONS: usize = 64;
 /// The hull of a mesh's support points in `directions` directions spread evenly over the sphere (a Fibonacci
 /// lattice): at most `directions` vertices, inside the full hull and touching it in every one of those
 /// directions. A box keeps its eight corners; a smooth or crumpled mesh (a bottle, a rag) loses the vertices
-/// that cost the contact queries most and matter least. For clutter, which only rests on and bumps into things.
+/// that cost the contact queries most and matter least. Faces are then cut to four vertices ([`quad_faced`]) so
+/// that the object rests on its whole underside. For clutter, which only rests on and bumps into things.
 pub fn reduced_hull_piece(mesh: &scenes::TriMesh, directions: usize) -> ConvexPiece {
     let n = directions.max(4);
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
@@ -145,5 +147,92 @@ pub fn reduced_hull_piece(mesh: &scenes::TriMesh, directions: usize) -> ConvexPi
     if points.len() < 4 {
         return hull_piece(mesh);
     }
-    ConvexPiece::new(Isometry3::identity(), ConvexGeometry::Hull { points })
+    ConvexPiece::new(Isometry3::identity(), ConvexGeometry::Hull { points: quad_faced(points) })
+}
+
+/// Most vertices of one hull face that parry (0.31) uses when two hulls touch face to face: it takes a face's
+/// first four vertices as the contact polygon, so a flat face with more (the 23-gon under a wrench) touches
+/// the table only at one end, and the object rocks on it and walks (10 mm in 3 s, never asleep).
+pub const CONTACT_FACE_VERTICES: usize = 4;
+
+/// Rounds of [`quad_faced`] before it gives up and keeps what it has.
+const QUAD_FACED_ROUNDS: usize = 8;
+
+/// The hull vertices of `points`, less those that leave a face with more than [`CONTACT_FACE_VERTICES`]: each
+/// such face keeps the four of its vertices spanning the largest quadrilateral (a flat bottom becomes the
+/// largest quad inside it, so the object rests on its whole footprint), repeated until every face has four or
+/// fewer. The hull only shrinks. Returns `points` unchanged when parry builds no hull from them.
+pub fn quad_faced(points: Vec<Point3<f64>>) -> Vec<Point3<f64>> {
+    let mut pts = points;
+    for _ in 0..QUAD_FACED_ROUNDS {
+        let rapier_pts: Vec<_> = pts.iter().map(point_to_rapier).collect();
+        let Some(shape) = rapier3d_f64::geometry::SharedShape::convex_hull(&rapier_pts) else { return pts };
+        let Some(poly) = shape.as_convex_polyhedron() else { return pts };
+        let hull: Vec<Point3<f64>> = poly.points().iter().map(|p| point_from_rapier(*p)).collect();
+        let mut drop = vec![false; hull.len()];
+        let mut too_big = false;
+        for face in poly.faces() {
+            let (first, n) = (face.first_vertex_or_edge as usize, face.num_vertices_or_edges as usize);
+            if n <= CONTACT_FACE_VERTICES {
+                continue;
+            }
+            too_big = true;
+            let ids: Vec<usize> =
+                poly.vertices_adj_to_face()[first..first + n].iter().map(|&v| v as usize).collect();
+            let keep = largest_quad(&ids, &hull, &vec_from_rapier(face.normal));
+            for id in ids {
+                if !keep.contains(&id) {
+                    drop[id] = true;
+                }
+            }
+        }
+        if !too_big {
+            return hull;
+        }
+        let kept: Vec<Point3<f64>> = hull.iter().zip(&drop).filter(|(_, d)| !**d).map(|(p, _)| *p).collect();
+        if kept.len() < 4 {
+            return hull;
+        }
+        pts = kept;
+    }
+    pts
+}
+
+/// The four of a planar convex face's vertices (`ids` into `points`, any order; face normal `normal`) that
+/// span the largest quadrilateral.
+fn largest_quad(ids: &[usize], points: &[Point3<f64>], normal: &Vector3<f64>) -> [usize; 4] {
+    // Order the vertices around the face's centroid.
+    let c = ids.iter().map(|&i| points[i].coords).sum::<Vector3<f64>>() / ids.len() as f64;
+    let u = (points[ids[0]].coords - c).normalize();
+    let v = normal.cross(&u);
+    let mut ring: Vec<(f64, usize)> = ids
+        .iter()
+        .map(|&i| {
+            let d = points[i].coords - c;
+            (d.dot(&v).atan2(d.dot(&u)), i)
+        })
+        .collect();
+    ring.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let q: Vec<Vector3<f64>> = ring.iter().map(|&(_, i)| points[i].coords).collect();
+    let tri = |a: usize, b: usize, c: usize| 0.5 * (q[b] - q[a]).cross(&(q[c] - q[a])).dot(normal);
+    let n = q.len();
+    // Quad (a, b, c, d) in ring order = triangle (a, b, c) + triangle (a, c, d); for each diagonal a-c the
+    // best b and d are independent.
+    let mut best = (f64::NEG_INFINITY, [0, 1, 2, 3]);
+    for a in 0..n {
+        for c in a + 2..n {
+            let Some((ab, b)) = (a + 1..c).map(|b| (tri(a, b, c), b)).max_by(|x, y| x.0.total_cmp(&y.0))
+            else {
+                continue;
+            };
+            let Some((ad, d)) = (c + 1..n).map(|d| (tri(a, c, d), d)).max_by(|x, y| x.0.total_cmp(&y.0))
+            else {
+                continue;
+            };
+            if ab + ad > best.0 {
+                best = (ab + ad, [a, b, c, d]);
+            }
+        }
+    }
+    best.1.map(|k| ring[k].1)
 }
