@@ -10,7 +10,8 @@ pub struct PhysicsParams {
     pub dt: f64,
     /// Gravity along world z (m/s²).
     pub gravity_z: f64,
-    /// Solver substeps per step.
+    /// Solver substeps per step. Each substep rebuilds and factors the robot's joint-space mass matrix, the
+    /// largest part of a step's cost.
     pub solver_iterations: usize,
     /// One Coulomb friction cone per contact point (otherwise rapier's cheaper one-per-manifold + twist).
     /// rapier applies the choice to contacts between two rigid bodies only: contacts with the multibody robot
@@ -84,8 +85,12 @@ impl Default for PhysicsParams {
         Self {
             dt: 1e-3,
             gravity_z: -9.81,
-            solver_iterations: 4,
-            pgs_iterations: 4,
+            // 2 substeps x 8 sweeps (was 4 x 4): the same 16 sweeps a step with half the mass-matrix
+            // rebuilds. The physics tests and the true-pose trials hold, and near the success boundary (3-3.5 mm
+            // offset insertions, 3-5 mm offset grasps, 40 trials) one outcome of 40 differs. 1 x 16 does not:
+            // the 4 mm offset funnel gets past the rim.
+            solver_iterations: 2,
+            pgs_iterations: 8,
             coulomb_friction: true,
             contact_recycling: false,
             allowed_penetration_m: 1e-4,
