@@ -80,6 +80,10 @@ pub struct FuseArgs {
     /// At most this many frames.
     #[arg(long)]
     pub limit: Option<usize>,
+    /// TOML file of fusion parameter overrides (any `perception::fusion::FusionParams` fields by name;
+    /// `--mode` and `--init` still apply).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
     /// One JSON object per frame, then a summary object, instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -129,7 +133,11 @@ pub fn run(args: &FuseArgs) -> anyhow::Result<()> {
         InitArg::Kinematics => InitMode::PriorMotion,
         InitArg::KinematicsAbsolute => InitMode::PriorAbsolute,
     };
-    let params = FusionParams { mode, init, ..FusionParams::default() };
+    let base = match &args.params {
+        Some(path) => FusionParams::default().with_overrides_file(path)?,
+        None => FusionParams::default(),
+    };
+    let params = FusionParams { mode, init, ..base };
     let min_conf = args.min_confidence.unwrap_or(params.confidence_threshold);
     let mut fusion = Fusion::new(&seq.setup(), params)?;
     let traj_path = args.trajectory.clone().unwrap_or_else(|| args.out.with_extension("tum.txt"));

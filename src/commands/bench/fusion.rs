@@ -50,6 +50,10 @@ pub struct FusionBenchArgs {
     /// none).
     #[arg(long, value_delimiter = ',', default_values_t = [100_000usize, 200_000, 300_000])]
     pub map_sizes: Vec<usize>,
+    /// TOML file of fusion parameter overrides (any `perception::fusion::FusionParams` fields by name; the
+    /// modes and the initial guess still come from the options above).
+    #[arg(long)]
+    pub params: Option<std::path::PathBuf>,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -109,6 +113,10 @@ fn render_sequence(args: &FusionBenchArgs) -> anyhow::Result<(BenchSequence, Mes
 
 /// Runs the benchmark.
 pub fn run(args: &FusionBenchArgs) -> anyhow::Result<()> {
+    let base = match &args.params {
+        Some(path) => FusionParams::default().with_overrides_file(path)?,
+        None => FusionParams::default(),
+    };
     let (seq, truth) = render_sequence(args)?;
     let init = if args.no_kinematics { InitMode::Previous } else { InitMode::PriorMotion };
     let modes = args
@@ -124,7 +132,7 @@ pub fn run(args: &FusionBenchArgs) -> anyhow::Result<()> {
         modes,
         exact_filter: args.variants,
         full_level0: args.variants,
-        base: FusionParams { init, ..FusionParams::default() },
+        base: FusionParams { init, ..base },
         padded_sizes: args.map_sizes.iter().copied().filter(|&n| n > 0).collect(),
     };
     let nearest = |p: &nalgebra::Point3<f64>| truth.nearest(p);
