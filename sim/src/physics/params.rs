@@ -136,6 +136,9 @@ impl PhysicsParams {
         if self.solver_iterations == 0 {
             return Err(bad("solver_iterations", 0.0));
         }
+        if self.pgs_iterations == 0 {
+            return Err(bad("pgs_iterations", 0.0));
+        }
         Ok(())
     }
 }

@@ -21,6 +21,15 @@ pub struct PhysicsBenchArgs {
     /// Timed runs (the median is reported).
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
+    /// Leave the scene's objects out (the robot and the floor only), to see the robot's own cost.
+    #[arg(long)]
+    pub robot_only: bool,
+    /// Solver substeps per step (default: `PhysicsParams`'s).
+    #[arg(long)]
+    pub substeps: Option<usize>,
+    /// PGS sweeps per substep (default: `PhysicsParams`'s).
+    #[arg(long)]
+    pub pgs_sweeps: Option<usize>,
     /// Print JSON instead of a line of text.
     #[arg(long)]
     pub json: bool,
@@ -31,8 +40,17 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
     let system = robots::models::system();
     let scene = scenes::Scene::resolve(&args.scene).with_context(|| format!("scene '{}'", args.scene))?;
     let instance = scene.instantiate(args.seed)?;
-    let spec = world_from_scene(&system, &instance, &[0.0, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0])?;
-    let mut world = PhysicsWorld::new(&spec, PhysicsParams::default())?;
+    let mut spec = world_from_scene(&system, &instance, &[0.0, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0])?;
+    if args.robot_only {
+        spec.objects.clear();
+    }
+    let defaults = PhysicsParams::default();
+    let params = PhysicsParams {
+        solver_iterations: args.substeps.unwrap_or(defaults.solver_iterations),
+        pgs_iterations: args.pgs_sweeps.unwrap_or(defaults.pgs_iterations),
+        ..defaults
+    };
+    let mut world = PhysicsWorld::new(&spec, params)?;
     let report = bench::measure(&mut world, args.steps, args.repeats)?;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
