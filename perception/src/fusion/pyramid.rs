@@ -218,74 +218,108 @@ fn downsample(fine: &LevelMaps, coarse: &mut LevelMaps, with_intensity: bool) {
         });
 }
 
+/// Masked value and weight of an intensity: `(x, 1)` when finite, `(0, 0)` when invalid (NaN).
+#[inline(always)]
+fn masked(x: f32) -> (f32, f32) {
+    if x.is_finite() {
+        (x, 1.0)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
 /// 3x3 binomial smoothing of the intensity (invalid pixels stay invalid and give no weight). The kernel
 /// (1 2 1)ᵀ(1 2 1) is separable and so is its validity-masked version: a row pass sums weighted values and
-/// weights, a column pass sums those and divides.
+/// weights, a column pass sums those and divides. Both passes run over whole rows with the neighbours as
+/// shifted slices (no per-pixel bounds tests), which the compiler turns into vector code.
 fn smooth_intensity(level: &mut LevelMaps) {
     let (w, h) = (level.width, level.height);
     let LevelMaps { intensity, scratch, scratch_w, .. } = level;
     // Rows: masked weighted sums of the three horizontal neighbours (outside the image: no weight).
     scratch.par_chunks_mut(w).zip(scratch_w.par_chunks_mut(w)).enumerate().for_each(|(v, (sa, sw))| {
         let row = &intensity[v * w..(v + 1) * w];
-        let val = |u: usize| if row[u].is_finite() { (row[u], 1.0f32) } else { (0.0, 0.0) };
-        for u in 0..w {
-            let (mut a, mut m) = val(u);
-            a *= 2.0;
-            m *= 2.0;
-            if u > 0 {
-                let (x, k) = val(u - 1);
-                a += x;
-                m += k;
-            }
-            if u + 1 < w {
-                let (x, k) = val(u + 1);
-                a += x;
-                m += k;
-            }
-            sa[u] = a;
-            sw[u] = m;
+        // (2·centre + left) + right, the order of the per-pixel sums; the ends lack one neighbour.
+        let edge = |u: usize, n: Option<usize>| {
+            let (x, k) = masked(row[u]);
+            let (nx, nk) = n.map_or((0.0, 0.0), |n| masked(row[n]));
+            (2.0 * x + nx, 2.0 * k + nk)
+        };
+        if w == 1 {
+            let (x, k) = masked(row[0]);
+            (sa[0], sw[0]) = (2.0 * x, 2.0 * k);
+            return;
+        }
+        (sa[0], sw[0]) = edge(0, Some(1));
+        (sa[w - 1], sw[w - 1]) = edge(w - 1, Some(w - 2));
+        let n = w - 2;
+        let (l, c, r) = (&row[..n], &row[1..w - 1], &row[2..]);
+        let (oa, ow) = (&mut sa[1..w - 1], &mut sw[1..w - 1]);
+        for u in 0..n {
+            let ((xl, kl), (xc, kc), (xr, kr)) = (masked(l[u]), masked(c[u]), masked(r[u]));
+            oa[u] = 2.0 * xc + xl + xr;
+            ow[u] = 2.0 * kc + kl + kr;
         }
     });
     let (sa, sw) = (&*scratch, &*scratch_w);
     intensity.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
         let at = |q: usize| (&sa[q * w..(q + 1) * w], &sw[q * w..(q + 1) * w]);
-        let (ca, cw) = at(v);
-        let up = (v > 0).then(|| at(v - 1));
-        let down = (v + 1 < h).then(|| at(v + 1));
-        for u in 0..w {
-            if !row[u].is_finite() {
-                continue;
-            }
-            let (mut a, mut m) = (2.0 * ca[u], 2.0 * cw[u]);
-            if let Some((xa, xw)) = up {
-                a += xa[u];
-                m += xw[u];
-            }
-            if let Some((xa, xw)) = down {
-                a += xa[u];
-                m += xw[u];
-            }
-            row[u] = a / m;
+        let (c, up, down) = (at(v), (v > 0).then(|| at(v - 1)), (v + 1 < h).then(|| at(v + 1)));
+        match (up, down) {
+            (Some(up), Some(down)) => column_pass::<true, true>(row, c, up, down),
+            (Some(up), None) => column_pass::<true, false>(row, c, up, c),
+            (None, Some(down)) => column_pass::<false, true>(row, c, c, down),
+            (None, None) => column_pass::<false, false>(row, c, c, c),
         }
     });
 }
 
-/// Central-difference gradients of the intensity.
+/// The column pass of [`smooth_intensity`] for one row: `(2·centre + up + down)` of the row sums, divided
+/// by the same sums of the weights, where the row's own pixel is valid; `UP`/`DOWN` say whether the row
+/// above/below exists (the per-pixel sums keep that order).
+#[inline(always)]
+fn column_pass<const UP: bool, const DOWN: bool>(
+    row: &mut [f32],
+    c: (&[f32], &[f32]),
+    up: (&[f32], &[f32]),
+    down: (&[f32], &[f32]),
+) {
+    let w = row.len();
+    let (ca, cw, ua, uw, da, dw) = (&c.0[..w], &c.1[..w], &up.0[..w], &up.1[..w], &down.0[..w], &down.1[..w]);
+    for u in 0..w {
+        let (mut a, mut m) = (2.0 * ca[u], 2.0 * cw[u]);
+        if UP {
+            a += ua[u];
+            m += uw[u];
+        }
+        if DOWN {
+            a += da[u];
+            m += dw[u];
+        }
+        let x = row[u];
+        row[u] = if x.is_finite() { a / m } else { x };
+    }
+}
+
+/// Central-difference gradients of the intensity (NaN where a neighbour is invalid or at the border).
 fn compute_gradients(level: &mut LevelMaps) {
     let (w, h) = (level.width, level.height);
     let LevelMaps { intensity, gradient, .. } = level;
     let src = &*intensity;
     gradient.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
-        for (u, g) in row.iter_mut().enumerate() {
-            *g = [f32::NAN; 2];
-            if u == 0 || v == 0 || u + 1 >= w || v + 1 >= h {
-                continue;
-            }
-            let i = v * w + u;
-            let (l, r, t, b) = (src[i - 1], src[i + 1], src[i - w], src[i + w]);
-            if l.is_finite() && r.is_finite() && t.is_finite() && b.is_finite() {
-                *g = [0.5 * (r - l), 0.5 * (b - t)];
-            }
+        if v == 0 || v + 1 >= h || w < 3 {
+            row.fill([f32::NAN; 2]);
+            return;
+        }
+        (row[0], row[w - 1]) = ([f32::NAN; 2], [f32::NAN; 2]);
+        let (t, c, b) = (&src[(v - 1) * w..v * w], &src[v * w..(v + 1) * w], &src[(v + 1) * w..(v + 2) * w]);
+        let n = w - 2;
+        // Pixel u + 1 of the row: left c[u], right c[u + 2], up t[u + 1], down b[u + 1].
+        let (l, r, up, down, out) = (&c[..n], &c[2..], &t[1..w - 1], &b[1..w - 1], &mut row[1..w - 1]);
+        for u in 0..n {
+            // Non-short-circuit tests and a select: branch-free, so the loop vectorises.
+            let ok = l[u].is_finite() & r[u].is_finite() & up[u].is_finite() & down[u].is_finite();
+            let g = [0.5 * (r[u] - l[u]), 0.5 * (down[u] - up[u])];
+            out[u] = if ok { g } else { [f32::NAN; 2] };
         }
     });
 }
@@ -293,6 +327,78 @@ fn compute_gradients(level: &mut LevelMaps) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// 3x3 binomial smoothing of the intensity (invalid pixels stay invalid and give no weight). The kernel
+    /// (1 2 1)ᵀ(1 2 1) is separable and so is its validity-masked version: a row pass sums weighted values and
+    /// weights, a column pass sums those and divides.
+    fn smooth_intensity_ref(level: &mut LevelMaps) {
+        let (w, h) = (level.width, level.height);
+        let LevelMaps { intensity, scratch, scratch_w, .. } = level;
+        // Rows: masked weighted sums of the three horizontal neighbours (outside the image: no weight).
+        scratch.par_chunks_mut(w).zip(scratch_w.par_chunks_mut(w)).enumerate().for_each(|(v, (sa, sw))| {
+            let row = &intensity[v * w..(v + 1) * w];
+            let val = |u: usize| if row[u].is_finite() { (row[u], 1.0f32) } else { (0.0, 0.0) };
+            for u in 0..w {
+                let (mut a, mut m) = val(u);
+                a *= 2.0;
+                m *= 2.0;
+                if u > 0 {
+                    let (x, k) = val(u - 1);
+                    a += x;
+                    m += k;
+                }
+                if u + 1 < w {
+                    let (x, k) = val(u + 1);
+                    a += x;
+                    m += k;
+                }
+                sa[u] = a;
+                sw[u] = m;
+            }
+        });
+        let (sa, sw) = (&*scratch, &*scratch_w);
+        intensity.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+            let at = |q: usize| (&sa[q * w..(q + 1) * w], &sw[q * w..(q + 1) * w]);
+            let (ca, cw) = at(v);
+            let up = (v > 0).then(|| at(v - 1));
+            let down = (v + 1 < h).then(|| at(v + 1));
+            for u in 0..w {
+                if !row[u].is_finite() {
+                    continue;
+                }
+                let (mut a, mut m) = (2.0 * ca[u], 2.0 * cw[u]);
+                if let Some((xa, xw)) = up {
+                    a += xa[u];
+                    m += xw[u];
+                }
+                if let Some((xa, xw)) = down {
+                    a += xa[u];
+                    m += xw[u];
+                }
+                row[u] = a / m;
+            }
+        });
+    }
+
+    /// Central-difference gradients of the intensity.
+    fn compute_gradients_ref(level: &mut LevelMaps) {
+        let (w, h) = (level.width, level.height);
+        let LevelMaps { intensity, gradient, .. } = level;
+        let src = &*intensity;
+        gradient.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+            for (u, g) in row.iter_mut().enumerate() {
+                *g = [f32::NAN; 2];
+                if u == 0 || v == 0 || u + 1 >= w || v + 1 >= h {
+                    continue;
+                }
+                let i = v * w + u;
+                let (l, r, t, b) = (src[i - 1], src[i + 1], src[i - w], src[i + w]);
+                if l.is_finite() && r.is_finite() && t.is_finite() && b.is_finite() {
+                    *g = [0.5 * (r - l), 0.5 * (b - t)];
+                }
+            }
+        });
+    }
     use robots::{CameraModel, Intrinsics};
 
     #[test]
@@ -333,6 +439,30 @@ mod tests {
             let g = level.gradient[(level.height / 2) * level.width + level.width / 2];
             let s = (64 / level.width) as f32;
             assert!((g[0] - s).abs() < 1e-3 && g[1].abs() < 1e-3, "{g:?}");
+        }
+    }
+
+    #[test]
+    fn row_sliced_smoothing_and_gradients_match_the_per_pixel_reference() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        for (w, h) in [(64usize, 48usize), (3, 5), (1, 4), (17, 1)] {
+            let mut a = LevelMaps::new(w, h);
+            for x in a.intensity.iter_mut() {
+                // Label-like steps with holes.
+                *x = if rng.random_bool(0.15) { f32::NAN } else { rng.random_range(0..6) as f32 };
+            }
+            let mut b = a.clone();
+            smooth_intensity(&mut a);
+            smooth_intensity_ref(&mut b);
+            let bits = |l: &LevelMaps| l.intensity.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "{w}x{h}");
+            compute_gradients(&mut a);
+            compute_gradients_ref(&mut b);
+            let gbits = |l: &LevelMaps| {
+                l.gradient.iter().map(|g| (g[0].to_bits(), g[1].to_bits())).collect::<Vec<_>>()
+            };
+            assert_eq!(gbits(&a), gbits(&b), "{w}x{h}");
         }
     }
 }
