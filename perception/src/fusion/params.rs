@@ -85,9 +85,14 @@ pub struct FusionParams {
     pub icp_huber_m: f32,
     /// Weight of ICP against the image term: `A = A_image + w²·A_icp` (10).
     pub icp_weight: f32,
-    /// Scale of label ids when used as the label "intensity" S (ids are multiplied by this).
+    /// Scale of label ids when used as the label "intensity" S (ids are multiplied by this): it sets the
+    /// label term's weight against ICP (`A_label` grows with its square). 0.1: with `w` = 10, a label step
+    /// of one id then weighs as ElasticFusion's grey step of 0.1; at 1.0 the label term outweighed ICP and
+    /// the label tracker drifted (`dsr bench fusion --modes label`, oracle labels, 60 frames: ATE 1.33 mm
+    /// and 9.8 Gauss-Newton iterations per frame at 1.0, 0.34 mm and 6.9 at 0.1; ICP alone 0.39 mm).
     pub label_intensity_scale: f32,
-    /// Huber threshold of the image residual, in intensity units (labels: ids x scale; grey: 0..1).
+    /// Huber threshold of the image residual: label ids for the label term (applied as ids x
+    /// `label_intensity_scale`), grey levels 0..1 for the photometric term.
     pub image_huber: f32,
     /// Stop the finest level's iterations when the update is below this (norm of the 6-vector of radians and
     /// metres).
@@ -139,7 +144,7 @@ impl Default for FusionParams {
             icp_max_angle_rad: 20f32.to_radians(),
             icp_huber_m: 0.003,
             icp_weight: 10.0,
-            label_intensity_scale: 1.0,
+            label_intensity_scale: 0.1,
             image_huber: 0.5,
             convergence_eps: 1e-5,
             coarse_convergence_eps: 3e-4,
@@ -235,6 +240,12 @@ impl FusionParams {
         }
         if !(self.icp_weight > 0.0 && self.icp_weight.is_finite()) {
             return bad("icp_weight", self.icp_weight.to_string(), "finite and > 0");
+        }
+        if !(self.label_intensity_scale > 0.0 && self.label_intensity_scale.is_finite()) {
+            return bad("label_intensity_scale", self.label_intensity_scale.to_string(), "finite and > 0");
+        }
+        if !(self.image_huber > 0.0) {
+            return bad("image_huber", self.image_huber.to_string(), "> 0");
         }
         if self.confidence_threshold.is_nan() || self.confidence_threshold < 0.0 {
             return bad("confidence_threshold", self.confidence_threshold.to_string(), ">= 0");

@@ -195,7 +195,11 @@ fn accumulate(
     let max_d2 = params.icp_max_distance_m * params.icp_max_distance_m;
     let cos_max = params.icp_max_angle_rad.cos();
     let (lfx, lfy) = (camera.levels[level].fx, camera.levels[level].fy);
-    let huber = params.image_huber;
+    // The label term's threshold is in label ids; its residuals are in ids x scale.
+    let huber = match params.mode {
+        TrackingMode::IcpLabel => params.image_huber * params.label_intensity_scale,
+        _ => params.image_huber,
+    };
     // Robust weights only at full resolution: at the coarse levels the misalignment itself is larger than
     // the threshold and Huber weights would slow convergence down.
     let icp_huber = if level == 0 { params.icp_huber_m } else { f32::INFINITY };
