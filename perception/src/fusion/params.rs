@@ -244,7 +244,7 @@ impl FusionParams {
         if !(self.label_intensity_scale > 0.0 && self.label_intensity_scale.is_finite()) {
             return bad("label_intensity_scale", self.label_intensity_scale.to_string(), "finite and > 0");
         }
-        if !(self.image_huber > 0.0) {
+        if self.image_huber.is_nan() || self.image_huber <= 0.0 {
             return bad("image_huber", self.image_huber.to_string(), "> 0");
         }
         if self.confidence_threshold.is_nan() || self.confidence_threshold < 0.0 {
