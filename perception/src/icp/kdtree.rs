@@ -11,10 +11,24 @@
 //! <= the right range's. Nodes are stored in heap order (children `2k + 1`, `2k + 2`), so the tree needs only
 //! one split value and axis per node and no pointers. Each node also keeps its split cell, so that a query can
 //! start at a hinted leaf (last ICP iteration's answer) and climb only as far as the ball of its best distance
-//! leaves the cell ([`KdTree3::nearest_hinted`]); descents prune with the incremental cell distance.
+//! leaves the cell ([`KdTree3::nearest_hinted`]), and the tight bounding box of its points: descents enter a
+//! subtree only when its box is closer than the best distance. On surface samples a box is much thinner than
+//! the split cell along the surface normal, so a query off the surface prunes far more with it. A box is
+//! inside its node's split cell, so the pruning is never weaker than the cell's and the answers are the same
+//! (with 16-point scan leaves, ICP in `dsr bench icp` ran 1.3-1.7x faster than with the incremental
+//! split-cell distance and 8-point leaves). The tree is still split down to 8 points ([`SPLIT_LEAF`]), so its
+//! order, approximate and k-nearest answers are unchanged; exact searches scan subtrees of up to [`LEAF`].
 
-/// Points per leaf (scanned linearly).
-const LEAF: usize = 8;
+/// Points per leaf of the exact searches (scanned linearly): a subtree of at most this many points is scanned
+/// whole. With box pruning, 16 ran ICP on the bench clouds 1.1-1.3x faster than 8 (the boxes alone gained a few
+/// per cent); 32 was no faster than 16.
+const LEAF: usize = 16;
+
+/// Points per leaf of the build, the approximate descent and the k-nearest search: subtrees are split down to
+/// this size, so tree order, approximate answers and k-nearest sets are those of the 8-point-leaf tree these
+/// searches were tuned with (SegICP's coarse stages and the normals use them), while exact nearest-neighbour
+/// searches stop at [`LEAF`].
+const SPLIT_LEAF: usize = 8;
 
 #[derive(Clone, Copy, Debug, Default)]
 struct Node {
@@ -32,9 +46,9 @@ pub(crate) struct KdTree3 {
     /// Original index of each point in tree order.
     ids: Vec<u32>,
     nodes: Vec<Node>,
-    /// Bounding box of all points (lower, upper corner): the root cell, for the first distance bound.
-    lo: [f64; 3],
-    hi: [f64; 3],
+    /// Every node's tight bounding box of its points (lower x, y, z, upper x, y, z), in heap order, leaves
+    /// included (empty nodes: an inverted box, never entered).
+    boxes: Vec<[f64; 6]>,
     /// Every node's range of tree positions and split cell (the region its splits bound; unbounded sides
     /// infinite), in heap order, leaves included.
     cells: Vec<Cell>,
@@ -63,25 +77,24 @@ impl KdTree3 {
         let mut order: Vec<u32> = (0..points.len() as u32).collect();
         let mut nodes = Vec::new();
         let mut cells = Vec::new();
+        let mut boxes = Vec::new();
         let root = Cell { b: points.len() as u32, ..Cell::default() };
-        build(points, &mut order, 0, root, &mut nodes, &mut cells);
+        build(points, &mut order, 0, root, &mut nodes, &mut cells, &mut boxes);
         let mut leaf_of = vec![0u32; points.len()];
+        // The scan leaf of a position: the first node on its path with at most LEAF points.
         for (k, c) in cells.iter().enumerate() {
-            if c.b - c.a <= LEAF as u32 && (k == 0 || c.b > c.a) {
+            let parent_splits = k == 0 || {
+                let p = &cells[(k - 1) / 2];
+                p.b - p.a > LEAF as u32
+            };
+            if c.b - c.a <= LEAF as u32 && (k == 0 || c.b > c.a) && parent_splits {
                 for slot in &mut leaf_of[c.a as usize..c.b as usize] {
                     *slot = k as u32;
                 }
             }
         }
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in points {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
         let axis = |a: usize| order.iter().map(|&i| points[i as usize][a]).collect::<Vec<f64>>();
-        Self { xs: axis(0), ys: axis(1), zs: axis(2), ids: order, nodes, lo, hi, cells, leaf_of }
+        Self { xs: axis(0), ys: axis(1), zs: axis(2), ids: order, nodes, boxes, cells, leaf_of }
     }
 
     /// The original index of every tree position: a spatially coherent order of the points (each subtree is a
@@ -111,11 +124,9 @@ impl KdTree3 {
             usize::MAX => (u32::MAX, start.1.next_up()),
             _ => (u32::MAX - 1, start.1),
         };
-        // Distance from q to the root cell, per axis and squared sum: subtrees whose cell is farther than the
-        // best distance are never entered (the incremental cell distance of Arya & Mount).
-        let (mut off, rd) = box_offset(q, &self.lo, &self.hi);
-        if rd < bd {
-            self.search(0, 0, self.ids.len(), q, &mut off, rd, &mut bi, &mut bd);
+        // Subtrees whose box is not closer than the best distance are never entered.
+        if self.box_d2(0, q) < bd {
+            self.search(0, 0, self.ids.len(), q, &mut bi, &mut bd);
         }
         match bi {
             u32::MAX => None,
@@ -146,10 +157,9 @@ impl KdTree3 {
         self.scan(c.a as usize, c.b as usize, q, &mut bi, &mut bd);
         while node != 0 && !ball_inside(q, bd, &self.cells[node]) {
             let sib = if node % 2 == 1 { node + 1 } else { node - 1 };
-            let s = self.cells[sib];
-            let (mut off, rd) = box_offset(q, &s.lo, &s.hi);
-            if rd < bd {
-                self.search(sib, s.a as usize, s.b as usize, q, &mut off, rd, &mut bi, &mut bd);
+            if self.box_d2(sib, q) < bd {
+                let s = &self.cells[sib];
+                self.search(sib, s.a as usize, s.b as usize, q, &mut bi, &mut bd);
             }
             node = (node - 1) / 2;
         }
@@ -157,17 +167,18 @@ impl KdTree3 {
         (bi != u32::MAX).then(|| (self.ids[bi as usize] as usize, bd))
     }
 
-    /// Heap index of the leaf whose cell holds `q`.
+    /// Heap index of the (scan) leaf whose cell holds `q`.
     #[inline]
     fn leaf_of_query(&self, q: &[f64; 3]) -> usize {
-        self.descend(q).0
+        self.descend(q, LEAF).0
     }
 
-    /// Descent to the leaf whose cell holds `q`: its heap index and its range `a..b` of tree positions.
+    /// Descent to the node of at most `leaf` points whose cell holds `q`: its heap index and its range `a..b`
+    /// of tree positions.
     #[inline]
-    fn descend(&self, q: &[f64; 3]) -> (usize, usize, usize) {
+    fn descend(&self, q: &[f64; 3], leaf: usize) -> (usize, usize, usize) {
         let (mut k, mut a, mut b) = (0usize, 0usize, self.ids.len());
-        while b - a > LEAF {
+        while b - a > leaf {
             let node = self.nodes[k];
             let m = a + (b - a) / 2;
             if q[node.axis as usize] < node.split {
@@ -188,7 +199,7 @@ impl KdTree3 {
         if self.ids.is_empty() {
             return None;
         }
-        let (_, a, b) = self.descend(q);
+        let (_, a, b) = self.descend(q, SPLIT_LEAF);
         let (mut bi, mut bd) = (u32::MAX, max_d2.next_up());
         self.scan(a, b, q, &mut bi, &mut bd);
         (bi != u32::MAX).then(|| (self.ids[bi as usize] as usize, bd))
@@ -214,39 +225,35 @@ impl KdTree3 {
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn search(
-        &self,
-        k: usize,
-        a: usize,
-        b: usize,
-        q: &[f64; 3],
-        off: &mut [f64; 3],
-        rd: f64,
-        bi: &mut u32,
-        bd: &mut f64,
-    ) {
+    /// Squared distance from `q` to node `k`'s box (0 inside it).
+    #[inline(always)]
+    fn box_d2(&self, k: usize, q: &[f64; 3]) -> f64 {
+        let b = &self.boxes[k];
+        let dx = (b[0] - q[0]).max(q[0] - b[3]).max(0.0);
+        let dy = (b[1] - q[1]).max(q[1] - b[4]).max(0.0);
+        let dz = (b[2] - q[2]).max(q[2] - b[5]).max(0.0);
+        dx * dx + dy * dy + dz * dz
+    }
+
+    /// Searches node `k` (tree positions `a..b`) for points strictly closer than `bd`: the child on `q`'s side
+    /// of the split first, each child only when its box is closer than the best distance so far.
+    fn search(&self, k: usize, a: usize, b: usize, q: &[f64; 3], bi: &mut u32, bd: &mut f64) {
         if b - a <= LEAF {
             self.scan(a, b, q, bi, bd);
             return;
         }
         let node = self.nodes[k];
-        let ax = node.axis as usize;
         let m = a + (b - a) / 2;
-        let diff = q[ax] - node.split;
-        let ((nk, na, nb), (fk, fa, fb)) = if diff < 0.0 {
+        let ((nk, na, nb), (fk, fa, fb)) = if q[node.axis as usize] < node.split {
             ((2 * k + 1, a, m), (2 * k + 2, m, b))
         } else {
             ((2 * k + 2, m, b), (2 * k + 1, a, m))
         };
-        self.search(nk, na, nb, q, off, rd, bi, bd);
-        // The far cell: q's distance along this axis becomes its distance to the split plane.
-        let old = off[ax];
-        let far = rd - old * old + diff * diff;
-        if far < *bd {
-            off[ax] = diff;
-            self.search(fk, fa, fb, q, off, far, bi, bd);
-            off[ax] = old;
+        if self.box_d2(nk, q) < *bd {
+            self.search(nk, na, nb, q, bi, bd);
+        }
+        if self.box_d2(fk, q) < *bd {
+            self.search(fk, fa, fb, q, bi, bd);
         }
     }
 
@@ -281,7 +288,7 @@ impl KdTree3 {
         max_d2: f64,
         out: &mut Vec<(f64, u32)>,
     ) {
-        if b - a <= LEAF {
+        if b - a <= SPLIT_LEAF {
             for i in 0..b - a {
                 let (dx, dy, dz) = (self.xs[a + i] - q[0], self.ys[a + i] - q[1], self.zs[a + i] - q[2]);
                 let d = dx * dx + dy * dy + dz * dz;
@@ -304,19 +311,15 @@ impl KdTree3 {
         } else {
             ((2 * node + 2, m, b), (2 * node + 1, a, m))
         };
-        self.search_k(near.0, near.1, near.2, q, k, max_d2, out);
-        if diff * diff <= Self::bound(out, k, max_d2) {
+        // A child is entered only when its box is within the bound (it may hold a point that is kept).
+        if self.box_d2(near.0, q) <= Self::bound(out, k, max_d2) {
+            self.search_k(near.0, near.1, near.2, q, k, max_d2, out);
+        }
+        let bound = Self::bound(out, k, max_d2);
+        if diff * diff <= bound && self.box_d2(far.0, q) <= bound {
             self.search_k(far.0, far.1, far.2, q, k, max_d2, out);
         }
     }
-}
-
-/// Per-axis distance from `q` to the box `lo..hi` (0 inside its slab) and the squared distance to the box:
-/// the start of the incremental cell distance.
-#[inline(always)]
-fn box_offset(q: &[f64; 3], lo: &[f64; 3], hi: &[f64; 3]) -> ([f64; 3], f64) {
-    let off: [f64; 3] = std::array::from_fn(|a| (lo[a] - q[a]).max(0.0).max(q[a] - hi[a]));
-    (off, off.iter().map(|d| d * d).sum())
 }
 
 /// True when the ball of squared radius `d2` about `q` lies inside `c`'s split cell.
@@ -335,14 +338,21 @@ fn build(
     cell: Cell,
     nodes: &mut Vec<Node>,
     cells: &mut Vec<Cell>,
+    boxes: &mut Vec<[f64; 6]>,
 ) {
     if cells.len() <= k {
         cells.resize(k + 1, Cell::default());
+        let inverted = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        boxes.resize(k + 1, inverted);
     }
     cells[k] = cell;
-    if order.len() <= LEAF {
-        return;
-    }
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for &i in order.iter() {
         let p = &points[i as usize];
@@ -350,6 +360,10 @@ fn build(
             lo[a] = lo[a].min(p[a]);
             hi[a] = hi[a].max(p[a]);
         }
+    }
+    boxes[k] = [lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]];
+    if order.len() <= SPLIT_LEAF {
+        return;
     }
     let mut axis = 0;
     for a in 1..3 {
@@ -370,8 +384,8 @@ fn build(
     let mut right = Cell { a: mid, ..cell };
     right.lo[axis] = split;
     let (l, r) = order.split_at_mut(m);
-    build(points, l, 2 * k + 1, left, nodes, cells);
-    build(points, r, 2 * k + 2, right, nodes, cells);
+    build(points, l, 2 * k + 1, left, nodes, cells, boxes);
+    build(points, r, 2 * k + 2, right, nodes, cells, boxes);
 }
 
 #[cfg(test)]
