@@ -35,12 +35,20 @@ pub struct IcpBenchParams {
     /// When set, the first trial's clouds of each case are written there as PLY (`<case>_source.ply`,
     /// `<case>_target.ply`, `<case>_init.txt`).
     pub export_dir: Option<PathBuf>,
+    /// When set, only the ICP cases whose name contains one of these strings run (see [`ICP_CASES`]); the
+    /// single-frame estimate rows always run. Default: every case.
+    pub cases: Option<Vec<String>>,
 }
 
 impl Default for IcpBenchParams {
     fn default() -> Self {
-        Self { trials: 20, frames: 10, seed: 7, export_dir: None }
+        Self { trials: 20, frames: 10, seed: 7, export_dir: None, cases: None }
     }
+}
+
+/// True when the case `name` is selected by `filter` (none: every case; else some entry is a substring).
+pub fn case_selected(name: &str, filter: Option<&[String]>) -> bool {
+    filter.is_none_or(|f| f.iter().any(|s| name.contains(s.as_str())))
 }
 
 /// One line of the table.
@@ -659,6 +667,9 @@ pub fn run_icp_bench(params: &IcpBenchParams) -> Result<IcpBenchTable, Registrat
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed ^ 0x5eed);
     let mut rows = Vec::new();
     for (name, methods) in ICP_CASES {
+        if !case_selected(name, params.cases.as_deref()) {
+            continue;
+        }
         let trials = cases.case(name).unwrap_or_default();
         rows.extend(run_icp_case(name, trials, &methods, params.export_dir.as_deref())?);
     }

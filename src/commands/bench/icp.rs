@@ -20,8 +20,8 @@ use perception::candidates::CandidateParams;
 use perception::cloud::{crop_label, DepthParams, DepthProjector};
 use perception::icp::IcpMethod;
 use perception::registration::bench::{
-    case_error, export_case, median_timings, register_case, run_icp_bench, IcpBenchCases, IcpBenchParams,
-    IcpBenchTable, ICP_CASES,
+    case_error, case_selected, export_case, median_timings, register_case, run_icp_bench, IcpBenchCases,
+    IcpBenchParams, IcpBenchTable, ICP_CASES,
 };
 use perception::registration::{pose_error, ObjectModel, PoseEstimate, SegIcp, StageTimings};
 use scenes::{ObjectKind, Scene};
@@ -66,6 +66,10 @@ pub struct IcpBenchArgs {
     /// Write the clouds of the first trial of each case here (PLY + init matrix).
     #[arg(long)]
     pub export: Option<PathBuf>,
+    /// Run only the ICP cases whose name contains one of these (comma-separated, e.g.
+    /// `--cases "crop,150k scene"`); default: every case. The single-frame estimate rows always run.
+    #[arg(long, value_delimiter = ',')]
+    pub cases: Option<Vec<String>>,
     /// Print one JSON object instead of the tables.
     #[arg(long)]
     pub json: bool,
@@ -325,6 +329,9 @@ fn side_by_side(
     let mut rows = Vec::new();
     let mut version = None;
     for (name, methods) in ICP_CASES {
+        if !case_selected(name, args.cases.as_deref()) {
+            continue;
+        }
         let Some(case) = cases.case(name).and_then(|c| c.first()) else { continue };
         let files = export_case(&dir, name, case)?;
         // Per method: per-round medians of ours and Open3D, and the last results.
@@ -412,6 +419,7 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
         frames: args.frames,
         seed: args.seed,
         export_dir: args.export.clone(),
+        cases: args.cases.clone(),
     })?;
     let sequence = if args.sequence > 0 { Some(rendered_sequence(args.sequence, args.seed)?) } else { None };
     let (open3d, open3d_version) = match &peers {
@@ -493,12 +501,13 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
             args.repeat
         );
         println!(
-            "| case | method | source | target | ours ms | Open3D ms | Open3D/ours | ours err deg / mm | Open3D err deg / mm |"
+            "| case | method | source | target | ours ms | Open3D ms | Open3D/ours | ours err deg / mm | Open3D err deg / mm \
+             | ours iters |"
         );
-        println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+        println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
         for r in rows {
             println!(
-                "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2}x | {:.3} / {:.3} | {:.3} / {:.3} |",
+                "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2}x | {:.3} / {:.3} | {:.3} / {:.3} | {} |",
                 r.case,
                 r.method,
                 r.points.0,
@@ -509,7 +518,8 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
                 r.ours_error.0,
                 r.ours_error.1,
                 r.open3d_error.0,
-                r.open3d_error.1
+                r.open3d_error.1,
+                r.ours_iterations
             );
         }
     }
