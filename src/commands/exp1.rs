@@ -47,15 +47,18 @@ pub struct Exp1Args {
 
 impl Exp1Args {
     /// The configuration recorded in the manifest (what must match across shards).
-    pub fn config(&self) -> Exp1Config {
-        Exp1Config {
+    ///
+    /// # Errors
+    /// A bad `--fusion-params` file.
+    pub fn config(&self) -> anyhow::Result<Exp1Config> {
+        Ok(Exp1Config {
             seed: self.seed,
             scenes: self.scenes.unwrap_or(if self.quick { 2 } else { 20 }),
             frames: self.frames.unwrap_or(if self.quick { 10 } else { 200 }),
             scene_set: self.scene_set.clone(),
             min_visible_px: self.min_visible_px,
-            perception: self.perception.config(),
-        }
+            perception: self.perception.config()?,
+        })
     }
 }
 
@@ -82,7 +85,7 @@ pub struct Exp1Summary {
 
 /// Runs `dsr exp1`.
 pub fn run(args: &Exp1Args) -> anyhow::Result<()> {
-    let cfg = args.config();
+    let cfg = args.config()?;
     let r = exp1::run(&cfg, &args.perception, args.shard, &args.out, !args.json)?;
     let lines = r.records.iter().map(serde_json::to_string).collect::<Result<Vec<_>, _>>()?;
     let table = (exp1::build_report)(&args.out, &r.manifest, &lines)?;

@@ -58,7 +58,7 @@ pub fn run(args: &Exp2Args) -> anyhow::Result<()> {
         warmup: pick(args.warmup, 5, 2),
         seed: args.seed,
         trials: !args.no_trials,
-        perception: args.perception.config(),
+        perception: args.perception.config()?,
     };
     let outcome = run_exp2(&config, &args.perception, args.shard, &args.out, !args.json)?;
     if args.json {

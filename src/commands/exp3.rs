@@ -57,7 +57,7 @@ pub fn run(args: &Exp3Args) -> anyhow::Result<()> {
         frames: pick(args.frames, 10, 4),
         seed: args.seed,
         trials: !args.no_trials,
-        perception: args.perception.config(),
+        perception: args.perception.config()?,
     };
     let outcome = run_exp3(&config, &args.perception, args.shard, &args.out, !args.json)?;
     if args.json {

@@ -24,7 +24,7 @@ use crate::pipeline::calibration::CalibrationUsed;
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CalibrationSource, LabelSource, ObjectEstimate, Perceiver};
 use crate::pipeline::records::mean_std;
-use crate::pipeline::sweep::{sweep_fusion_params, StageTimes, Sweep};
+use crate::pipeline::sweep::{StageTimes, Sweep};
 use crate::report::charts::{histogram_svg, lines_svg, scatter_svg};
 use crate::report::HtmlReport;
 
@@ -159,6 +159,8 @@ pub struct Exp1Perception {
     pub cnn: Option<perception::segmentation::CnnSegmenter<perception::segmentation::PureRustBackend>>,
     /// Where the camera parameters came from.
     pub calibration_used: CalibrationUsed,
+    /// Fusion parameters of the sweeps' maps.
+    pub fusion: perception::fusion::FusionParams,
 }
 
 impl Exp1Perception {
@@ -168,7 +170,7 @@ impl Exp1Perception {
         let (camera, calibration_used, cnn) = opts.camera_and_cnn()?;
         let perceiver =
             Perceiver::with_camera(&camera, opts.label_source(), nalgebra::Isometry3::identity())?;
-        Ok(Self { perceiver, cnn, calibration_used })
+        Ok(Self { perceiver, cnn, calibration_used, fusion: opts.fusion()? })
     }
 }
 
@@ -306,7 +308,7 @@ fn run_sweep(
 ) -> anyhow::Result<()> {
     let head = session.head_poses();
     let perceiver = &p.perceiver;
-    let mut sweep = Sweep::new(perceiver, sweep_fusion_params())?;
+    let mut sweep = Sweep::new(perceiver, p.fusion.clone())?;
     for i in 0..cfg.frames {
         let (pan, tilt) = head[i % head.len()];
         let f = sweep.step(session, perceiver, p.cnn.as_mut(), i as u64, pan, tilt)?;

@@ -25,6 +25,7 @@ use crate::pipeline::estimate::{
     CalibrationSource, CameraBelief, LabelSource, Method, ObjectEstimate, Perceiver,
 };
 use crate::pipeline::sweep::{sweep_fusion_params, StageTimes, Sweep};
+use perception::fusion::FusionParams;
 
 use super::placement::EnginePlacement;
 use super::pose_stats::xyz_rpy;
@@ -54,6 +55,11 @@ pub struct PerceptionOptions {
     /// Arm poses of the calibration when one is made.
     #[arg(long, default_value_t = DEMO_VIEWS)]
     pub calibration_views: usize,
+    /// TOML file of fusion parameter overrides on top of the experiments' fusion settings
+    /// (`pipeline::sweep::sweep_fusion_params`; any `perception::fusion::FusionParams` fields by name, e.g.
+    /// `mode = "IcpLabel"`); recorded in the manifest.
+    #[arg(long)]
+    pub fusion_params: Option<PathBuf>,
 }
 
 /// The perception configuration as recorded in manifests (what must match across shards).
@@ -67,6 +73,9 @@ pub struct PerceptionConfig {
     pub device_seed: u64,
     /// File name of the segmentation model (CNN labels only).
     pub model: Option<String>,
+    /// The fusion parameters of SegICP-DSR's map (manifests written before this field: the defaults).
+    #[serde(default = "sweep_fusion_params")]
+    pub fusion: FusionParams,
 }
 
 impl PerceptionOptions {
@@ -120,17 +129,32 @@ impl PerceptionOptions {
         Ok((camera, calibration_used, cnn))
     }
 
+    /// The fusion parameters: the experiments' settings with the `--fusion-params` overrides.
+    ///
+    /// # Errors
+    /// The overrides file cannot be read, is not valid TOML, names an unknown field or a bad value.
+    pub fn fusion(&self) -> anyhow::Result<FusionParams> {
+        Ok(match &self.fusion_params {
+            Some(path) => sweep_fusion_params().with_overrides_file(path)?,
+            None => sweep_fusion_params(),
+        })
+    }
+
     /// The configuration to record.
-    pub fn config(&self) -> PerceptionConfig {
+    ///
+    /// # Errors
+    /// See [`PerceptionOptions::fusion`].
+    pub fn config(&self) -> anyhow::Result<PerceptionConfig> {
         let labels = self.label_source();
-        PerceptionConfig {
+        Ok(PerceptionConfig {
             labels,
             calibration: self.calibration_source(),
             device_seed: self.device_seed,
             model: (labels == LabelSource::Cnn)
                 .then(|| self.model.file_name().map(|f| f.to_string_lossy().into_owned()))
                 .flatten(),
-        }
+            fusion: self.fusion()?,
+        })
     }
 }
 
@@ -144,6 +168,8 @@ pub struct ExperimentPerception {
     pub calibration_used: CalibrationUsed,
     /// Device seed of the robot's Kinect.
     pub device_seed: u64,
+    /// Fusion parameters of the looks' maps.
+    pub fusion: FusionParams,
 }
 
 impl ExperimentPerception {
@@ -154,7 +180,7 @@ impl ExperimentPerception {
         let mut perceiver = Perceiver::with_camera(&camera, opts.label_source(), scene.robot.t_world_base)?;
         perceiver.models.retain(|m| m.class == ObjectClass::Engine);
         anyhow::ensure!(perceiver.models.len() == 1, "perception has no engine model");
-        Ok(Self { perceiver, cnn, calibration_used, device_seed: opts.device_seed })
+        Ok(Self { perceiver, cnn, calibration_used, device_seed: opts.device_seed, fusion: opts.fusion()? })
     }
 }
 
@@ -220,7 +246,7 @@ pub fn look(
     let head = session.head_poses();
     let perceiver = &perception.perceiver;
     let symmetry = perceiver.models[0].symmetry;
-    let mut sweep = Sweep::new(perceiver, sweep_fusion_params())?;
+    let mut sweep = Sweep::new(perceiver, perception.fusion.clone())?;
     let mut estimates = Vec::with_capacity(2 * frames);
     for i in 0..frames {
         let (pan, tilt) = head[(start + i) % head.len()];

@@ -62,10 +62,13 @@ pub struct SweepFrame {
 /// object-frames, SegICP-DSR success / mean translation error over successes): ICP + label term from the
 /// kinematic motion (ElasticFusion's odometry chaining) 93.3 % / 8.4 mm; ICP + label from the absolute prior
 /// 92.3 % / 8.1 mm; ICP alone from the absolute prior 93.8 % / 1.1 mm; no tracking (kinematics only)
-/// 93.8 % / 0.9 mm. With the CNN's labels (IoU ~0.8) the label term pulls the map off by about 5 mm: it aligns
-/// label edges that the CNN draws a few pixels off the geometry. Chaining relative motions adds drift that
-/// the absolute prior does not. ICP still corrects the kinematic pose each frame (the label-term tracker stays
-/// available: [`TrackingMode::IcpLabel`]).
+/// 93.8 % / 0.9 mm. Those label-term runs had the label term outweighing ICP 25x (label intensity scale 1.0),
+/// which aligned the CNN's label edges, drawn a few pixels off the geometry, at the cost of the surfaces.
+/// With the scale at 0.1 (`71194e3`) the label term is on par: ICP + label from the absolute prior 97.4 % /
+/// 1.31 mm (σ 0.97) against ICP alone 97.9 % / 1.27 mm (σ 2.28), the same run otherwise (`--fusion-params`
+/// with `mode = "IcpLabel"`). ICP alone stays the default here: as accurate on these scenes and a few
+/// milliseconds per frame cheaper (no label pyramids or image term). ICP still corrects the kinematic pose
+/// each frame.
 pub fn sweep_fusion_params() -> FusionParams {
     FusionParams {
         mode: TrackingMode::Icp,
