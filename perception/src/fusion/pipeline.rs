@@ -344,10 +344,12 @@ impl Fusion {
         // Normals from the filtered depth; positions from the raw depth, which the map is built from too
         // (a bilateral filter with σ_r = 30 mm bends depth steps of a few centimetres, which biases ICP
         // against a map of raw positions).
-        self.live.set_depth(&self.camera, &self.filtered_m);
-        self.live.compute_level0_normals();
         if p.track_raw_vertices {
+            self.live.compute_level0_normals_from_depth(&self.camera, &self.filtered_m);
             self.live.set_depth(&self.camera, &self.raw_m);
+        } else {
+            self.live.set_depth(&self.camera, &self.filtered_m);
+            self.live.compute_level0_normals();
         }
         let vertex_normal_ms = ms(t_pyr);
         let intensity = match p.mode {

@@ -102,6 +102,24 @@ impl MapPyramid {
         compute_normals(&l0.vertex, l0.width, l0.height, &mut l0.normal);
     }
 
+    /// Level-0 normals of the vertices `depth_m` would give through [`MapPyramid::set_depth`], without
+    /// writing those vertices (the live frame takes its normals from the filtered depth and its vertices
+    /// from the raw depth: one vertex pass instead of two). The same normals as `set_depth` then
+    /// [`MapPyramid::compute_level0_normals`].
+    pub fn compute_level0_normals_from_depth(&mut self, camera: &FusionCamera, depth_m: &[f32]) {
+        let l0 = &mut self.levels[0];
+        let vertex = |i: usize| {
+            let z = depth_m[i];
+            if z > 0.0 {
+                let r = camera.ray(i);
+                [r[0] * z, r[1] * z, z]
+            } else {
+                [0.0; 3]
+            }
+        };
+        normals_by(vertex, l0.width, l0.height, &mut l0.normal);
+    }
+
     /// As [`MapPyramid::build`] but keeping level 0's normals as they are (the predicted view sets them).
     pub fn build_from_level0(&mut self, with_intensity: bool, gradients: bool) {
         for l in 1..self.levels.len() {
@@ -129,6 +147,17 @@ fn norm2(a: [f32; 3]) -> f32 {
 
 /// Normals by central differences: n = (V(u+1) - V(u-1)) x (V(v+1) - V(v-1)), turned to face the camera.
 pub fn compute_normals(vertex: &[[f32; 3]], width: usize, height: usize, normal: &mut [[f32; 3]]) {
+    normals_by(|i| vertex[i], width, height, normal);
+}
+
+/// [`compute_normals`] with the vertex of pixel `i` given by `vertex(i)`.
+#[inline(always)]
+fn normals_by(
+    vertex: impl Fn(usize) -> [f32; 3] + Sync,
+    width: usize,
+    height: usize,
+    normal: &mut [[f32; 3]],
+) {
     let max2 = (2.0 * NORMAL_MAX_STEP_M) * (2.0 * NORMAL_MAX_STEP_M);
     normal.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
         for (u, n) in row.iter_mut().enumerate() {
@@ -137,8 +166,12 @@ pub fn compute_normals(vertex: &[[f32; 3]], width: usize, height: usize, normal:
                 continue;
             }
             let i = v * width + u;
-            let (l, r, t, b) = (vertex[i - 1], vertex[i + 1], vertex[i - width], vertex[i + width]);
-            if vertex[i][2] <= 0.0 || l[2] <= 0.0 || r[2] <= 0.0 || t[2] <= 0.0 || b[2] <= 0.0 {
+            let p = vertex(i);
+            if p[2] <= 0.0 {
+                continue;
+            }
+            let (l, r, t, b) = (vertex(i - 1), vertex(i + 1), vertex(i - width), vertex(i + width));
+            if l[2] <= 0.0 || r[2] <= 0.0 || t[2] <= 0.0 || b[2] <= 0.0 {
                 continue;
             }
             let dx = sub(r, l);
@@ -152,7 +185,6 @@ pub fn compute_normals(vertex: &[[f32; 3]], width: usize, height: usize, normal:
             if len <= 1e-12 {
                 continue;
             }
-            let p = vertex[i];
             let s = if c[0] * p[0] + c[1] * p[1] + c[2] * p[2] > 0.0 { -1.0 / len } else { 1.0 / len };
             *n = [c[0] * s, c[1] * s, c[2] * s];
         }
@@ -464,5 +496,28 @@ mod tests {
             };
             assert_eq!(gbits(&a), gbits(&b), "{w}x{h}");
         }
+    }
+
+    #[test]
+    fn normals_from_depth_equal_normals_from_the_vertex_map() {
+        let cam = FusionCamera::new(&robots::Kinect1Rig::nominal().ir);
+        let n = cam.width() * cam.height();
+        // A slanted plane with a step and holes.
+        let depth: Vec<f32> = (0..n)
+            .map(|i| {
+                let (u, v) = (i % cam.width(), i / cam.width());
+                if (u * 7 + v * 13) % 97 == 0 {
+                    0.0
+                } else {
+                    1.0 + 0.001 * u as f32 + if v > 200 { 0.04 } else { 0.0 }
+                }
+            })
+            .collect();
+        let (mut a, mut b) = (MapPyramid::new(&cam), MapPyramid::new(&cam));
+        a.set_depth(&cam, &depth);
+        a.compute_level0_normals();
+        b.compute_level0_normals_from_depth(&cam, &depth);
+        assert_eq!(a.levels[0].normal, b.levels[0].normal);
+        assert!(a.levels[0].normal.iter().filter(|n| n[2] != 0.0).count() > n / 2);
     }
 }
