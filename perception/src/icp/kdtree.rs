@@ -15,9 +15,10 @@
 //! subtree only when its box is closer than the best distance. On surface samples a box is much thinner than
 //! the split cell along the surface normal, so a query off the surface prunes far more with it. A box is
 //! inside its node's split cell, so the pruning is never weaker than the cell's and the answers are the same
-//! (with 16-point scan leaves, ICP in `dsr bench icp` ran 1.3-1.7x faster than with the incremental
-//! split-cell distance and 8-point leaves). The tree is still split down to 8 points ([`SPLIT_LEAF`]), so its
-//! order, approximate and k-nearest answers are unchanged; exact searches scan subtrees of up to [`LEAF`].
+//! (with 16-point scan leaves, ICP on the bench's 20k crop and 150k clouds ran 1.15-1.3x faster than with the
+//! incremental split-cell distance and 8-point leaves, registrations interleaved in one process). The tree is
+//! still split down to 8 points ([`SPLIT_LEAF`]), so its order, approximate and k-nearest answers are
+//! unchanged; exact searches scan subtrees of up to [`LEAF`].
 
 /// Points per leaf of the exact searches (scanned linearly): a subtree of at most this many points is scanned
 /// whole. With box pruning, 16 ran ICP on the bench clouds 1.1-1.3x faster than 8 (the boxes alone gained a few
