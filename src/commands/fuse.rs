@@ -133,10 +133,7 @@ pub fn run(args: &FuseArgs) -> anyhow::Result<()> {
         InitArg::Kinematics => InitMode::PriorMotion,
         InitArg::KinematicsAbsolute => InitMode::PriorAbsolute,
     };
-    let base = match &args.params {
-        Some(path) => FusionParams::default().with_overrides_file(path)?,
-        None => FusionParams::default(),
-    };
+    let base = FusionParams::default().with_overrides(args.params.as_deref())?;
     let params = FusionParams { mode, init, ..base };
     let min_conf = args.min_confidence.unwrap_or(params.confidence_threshold);
     let mut fusion = Fusion::new(&seq.setup(), params)?;

@@ -165,12 +165,13 @@ pub struct Exp1Perception {
 
 impl Exp1Perception {
     /// Loads the CNN, gets the camera parameters (calibrating and caching if asked and missing), builds the
-    /// models. The robot's base pose is read from each scene at run time.
-    pub fn new(opts: &PerceptionOptions) -> anyhow::Result<Self> {
+    /// models. The robot's base pose is read from each scene at run time. The sweeps fuse with `fusion` (the
+    /// run's recorded configuration).
+    pub fn new(opts: &PerceptionOptions, fusion: perception::fusion::FusionParams) -> anyhow::Result<Self> {
         let (camera, calibration_used, cnn) = opts.camera_and_cnn()?;
         let perceiver =
             Perceiver::with_camera(&camera, opts.label_source(), nalgebra::Isometry3::identity())?;
-        Ok(Self { perceiver, cnn, calibration_used, fusion: opts.fusion()? })
+        Ok(Self { perceiver, cnn, calibration_used, fusion })
     }
 }
 
@@ -257,7 +258,7 @@ pub fn run(
     let mut manifest = Manifest::new(EXPERIMENT, cfg, shard, &keys)?;
     let mine: Vec<&TrialSpec> = all.iter().filter(|t| shard.selects(t.index)).collect();
 
-    let mut p = Exp1Perception::new(opts)?;
+    let mut p = Exp1Perception::new(opts, cfg.perception.fusion.clone())?;
     let bar = if show_progress {
         ProgressBar::new((mine.len() * cfg.frames) as u64)
     } else {

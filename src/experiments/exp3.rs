@@ -166,7 +166,7 @@ pub fn run(
     let placements = engine_placements(&scene, config.seed, config.poses)?;
     let keys: Vec<String> = placements.iter().map(|p| p.key()).collect();
     let mut manifest = Manifest::new(EXPERIMENT, config, shard, &keys)?;
-    let mut perception = ExperimentPerception::new(&scene, opts)?;
+    let mut perception = ExperimentPerception::new(&scene, opts, config.perception.fusion.clone())?;
     let (labels, calibration) = (perception.perceiver.labels, perception.perceiver.calibration);
     let mine: Vec<usize> = shard.trials(placements.len()).collect();
     tracing::info!(poses = mine.len(), of = placements.len(), %shard, insertions = config.insertions, frames = config.frames, ?labels, ?calibration, "exp3");

@@ -134,10 +134,7 @@ impl PerceptionOptions {
     /// # Errors
     /// The overrides file cannot be read, is not valid TOML, names an unknown field or a bad value.
     pub fn fusion(&self) -> anyhow::Result<FusionParams> {
-        Ok(match &self.fusion_params {
-            Some(path) => sweep_fusion_params().with_overrides_file(path)?,
-            None => sweep_fusion_params(),
-        })
+        Ok(sweep_fusion_params().with_overrides(self.fusion_params.as_deref())?)
     }
 
     /// The configuration to record.
@@ -174,13 +171,14 @@ pub struct ExperimentPerception {
 
 impl ExperimentPerception {
     /// Loads the CNN, gets the camera parameters (calibrating if asked and not cached) and builds the engine
-    /// model for the robot of `scene`.
-    pub fn new(scene: &Scene, opts: &PerceptionOptions) -> anyhow::Result<Self> {
+    /// model for the robot of `scene`; the looks fuse with `fusion` (the run's recorded
+    /// [`PerceptionConfig::fusion`], so the overrides file is read once).
+    pub fn new(scene: &Scene, opts: &PerceptionOptions, fusion: FusionParams) -> anyhow::Result<Self> {
         let (camera, calibration_used, cnn) = opts.camera_and_cnn()?;
         let mut perceiver = Perceiver::with_camera(&camera, opts.label_source(), scene.robot.t_world_base)?;
         perceiver.models.retain(|m| m.class == ObjectClass::Engine);
         anyhow::ensure!(perceiver.models.len() == 1, "perception has no engine model");
-        Ok(Self { perceiver, cnn, calibration_used, device_seed: opts.device_seed, fusion: opts.fusion()? })
+        Ok(Self { perceiver, cnn, calibration_used, device_seed: opts.device_seed, fusion })
     }
 }
 

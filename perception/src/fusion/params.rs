@@ -161,47 +161,46 @@ impl Default for FusionParams {
 }
 
 impl FusionParams {
-    /// Reads a TOML file of overrides: any subset of the fields by name (e.g. `iterations = [4, 5, 10]`,
-    /// `mode = "IcpLabel"`), the rest taken from `self`; the result is validated.
+    /// `self` with the overrides of a TOML file, when one is given: any subset of the fields by name (e.g.
+    /// `iterations = [4, 5, 10]`, `mode = "IcpLabel"`), the rest taken from `self`; the result is validated.
+    /// `None`: `self` as it is.
     ///
     /// # Errors
     /// [`FusionError::Io`] when the file cannot be read; [`FusionError::Parse`] with the line for bad TOML, an
     /// unknown field or a value of the wrong type; [`FusionError::BadParameter`] for a value out of range.
-    pub fn with_overrides_file(&self, path: &std::path::Path) -> Result<Self, FusionError> {
+    pub fn with_overrides(&self, file: Option<&std::path::Path>) -> Result<Self, FusionError> {
+        let Some(path) = file else { return Ok(self.clone()) };
         let text =
             std::fs::read_to_string(path).map_err(|error| FusionError::Io { path: path.into(), error })?;
-        self.with_overrides_toml(&text).map_err(|(line, message)| FusionError::Parse {
-            path: path.into(),
-            line,
-            message,
-        })?
+        self.with_overrides_toml(&text, path)
     }
 
-    /// [`FusionParams::with_overrides_file`] on text: `Err((line, message))` for TOML or field errors (line
-    /// 0 when unknown); the inner result is the validation.
-    fn with_overrides_toml(&self, text: &str) -> Result<Result<Self, FusionError>, (usize, String)> {
+    /// [`FusionParams::with_overrides`] on the text of `path` (named in the errors; line 0 when unknown).
+    fn with_overrides_toml(&self, text: &str, path: &std::path::Path) -> Result<Self, FusionError> {
+        let parse = |line: usize, message: String| FusionError::Parse { path: path.into(), line, message };
         let line_of = |span: Option<std::ops::Range<usize>>| {
             span.map_or(0, |r| text[..r.start.min(text.len())].matches('\n').count() + 1)
         };
         let overrides: toml::Table =
-            toml::from_str(text).map_err(|e| (line_of(e.span()), e.message().to_string()))?;
+            toml::from_str(text).map_err(|e| parse(line_of(e.span()), e.message().to_string()))?;
         let toml::Value::Table(mut merged) = toml::Value::try_from(self)
-            .map_err(|e| (0, format!("cannot serialise the base parameters: {e}")))?
+            .map_err(|e| parse(0, format!("cannot serialise the base parameters: {e}")))?
         else {
-            return Err((0, "the base parameters are not a table".into()));
+            return Err(parse(0, "the base parameters are not a table".into()));
         };
         for (key, value) in overrides {
             if !merged.contains_key(&key) {
                 let line =
                     text.lines().position(|l| l.trim_start().starts_with(key.as_str())).map_or(0, |i| i + 1);
-                return Err((line, format!("unknown fusion parameter '{key}'")));
+                return Err(parse(line, format!("unknown fusion parameter '{key}'")));
             }
             merged.insert(key, value);
         }
         let params: Self = toml::Value::Table(merged)
             .try_into()
-            .map_err(|e: toml::de::Error| (0, e.message().to_string()))?;
-        Ok(params.validate().map(|_| params))
+            .map_err(|e: toml::de::Error| parse(0, e.message().to_string()))?;
+        params.validate()?;
+        Ok(params)
     }
 
     /// Checks every field's range.
@@ -267,17 +266,26 @@ mod tests {
     #[test]
     fn overrides_replace_only_the_named_fields_and_errors_name_the_line() {
         let base = FusionParams::default();
+        let file = std::path::Path::new("tuning.toml");
+        let parse_error = |text: &str| match base.with_overrides_toml(text, file) {
+            Err(FusionError::Parse { line, message, .. }) => (line, message),
+            other => panic!("not a parse error: {other:?}"),
+        };
         let p =
-            base.with_overrides_toml("# tuning\niterations = [2, 5, 10]\nmode = \"Icp\"\n").unwrap().unwrap();
+            base.with_overrides_toml("# tuning\niterations = [2, 5, 10]\nmode = \"Icp\"\n", file).unwrap();
         assert_eq!(p.iterations, [2, 5, 10]);
         assert_eq!(p.mode, TrackingMode::Icp);
         assert_eq!(FusionParams { iterations: base.iterations, mode: base.mode, ..p }, base);
-        let (line, message) = base.with_overrides_toml("icp_weight = 3.0\nicp_wieght = 2.0\n").unwrap_err();
+        let (line, message) = parse_error("icp_weight = 3.0\nicp_wieght = 2.0\n");
         assert_eq!(line, 2);
         assert!(message.contains("icp_wieght"), "{message}");
-        let (line, _) = base.with_overrides_toml("icp_weight = 1.0\niterations = [1, 2\n").unwrap_err();
+        let (line, _) = parse_error("icp_weight = 1.0\niterations = [1, 2\n");
         assert_eq!(line, 2);
-        assert!(base.with_overrides_toml("level0_stride = 0\n").unwrap().is_err());
-        assert!(base.with_overrides_toml("mode = 3\n").is_err());
+        assert!(matches!(
+            base.with_overrides_toml("level0_stride = 0\n", file),
+            Err(FusionError::BadParameter { .. })
+        ));
+        parse_error("mode = 3\n");
+        assert_eq!(base.with_overrides(None).unwrap(), base);
     }
 }

@@ -15,10 +15,10 @@ use super::error::FusionError;
 use super::filter::BilateralFilter;
 use super::map::{FuseStats, Measurements, PredictedSurfels, SurfelMap};
 use super::params::{FusionParams, InitMode, TrackingMode};
-use super::predict::{grey, PredictedIntensity, Prediction};
+use super::predict::{grey, label_intensity, PredictedIntensity, Prediction};
 use super::pyramid::MapPyramid;
 use super::register::ColorRegistration;
-use super::surfel::{MAX_LABELS, NO_LABEL};
+use super::surfel::NO_LABEL;
 use super::tracking::{track_with, TrackScratch, TrackingStats};
 
 /// The cameras the pipeline is fed by.
@@ -365,14 +365,7 @@ impl Fusion {
             self.live.levels[0].intensity.par_iter_mut().enumerate().for_each(|(i, a)| {
                 *a = match intensity {
                     PredictedIntensity::None => f32::NAN,
-                    PredictedIntensity::Label(s) => {
-                        let l = labels[i];
-                        if (l as usize) < MAX_LABELS {
-                            l as f32 * s
-                        } else {
-                            f32::NAN
-                        }
-                    }
+                    PredictedIntensity::Label(s) => label_intensity(labels[i], s),
                     PredictedIntensity::Grey => {
                         if mapped(i) && colors[i] != [0, 0, 0] {
                             grey(colors[i])

@@ -29,6 +29,16 @@ pub fn grey(c: [u8; 3]) -> f32 {
     (0.299 * c[0] as f32 + 0.587 * c[1] as f32 + 0.114 * c[2] as f32) * (1.0 / 255.0)
 }
 
+/// The label "intensity" of label id `label`: `label · scale`, NaN for ids outside the histogram (unknown).
+#[inline]
+pub fn label_intensity(label: u8, scale: f32) -> f32 {
+    if (label as usize) < MAX_LABELS {
+        label as f32 * scale
+    } else {
+        f32::NAN
+    }
+}
+
 /// Calls `f(index in the band, squared distance to the pixel centre)` for the 2x2 pixels around `px` that
 /// lie in image rows `r0..r1` and columns `0..w` (`px` > -1 in both coordinates); the band's buffers start
 /// at row `r0`.
@@ -107,13 +117,7 @@ pub struct Prediction {
 fn surfel_intensity(s: &Surfel, intensity: PredictedIntensity) -> f32 {
     match intensity {
         PredictedIntensity::None => f32::NAN,
-        PredictedIntensity::Label(scale) => {
-            if (s.label as usize) < MAX_LABELS {
-                s.label as f32 * scale
-            } else {
-                f32::NAN
-            }
-        }
+        PredictedIntensity::Label(scale) => label_intensity(s.label, scale),
         PredictedIntensity::Grey => grey(s.color),
     }
 }

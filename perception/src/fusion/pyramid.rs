@@ -73,14 +73,7 @@ impl MapPyramid {
         let w = l0.width;
         l0.vertex.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
             for (u, out) in row.iter_mut().enumerate() {
-                let i = v * w + u;
-                let z = depth_m[i];
-                *out = if z > 0.0 {
-                    let r = camera.ray(i);
-                    [r[0] * z, r[1] * z, z]
-                } else {
-                    [0.0; 3]
-                };
+                *out = vertex_from_depth(camera, depth_m, v * w + u);
             }
         });
     }
@@ -108,16 +101,7 @@ impl MapPyramid {
     /// [`MapPyramid::compute_level0_normals`].
     pub fn compute_level0_normals_from_depth(&mut self, camera: &FusionCamera, depth_m: &[f32]) {
         let l0 = &mut self.levels[0];
-        let vertex = |i: usize| {
-            let z = depth_m[i];
-            if z > 0.0 {
-                let r = camera.ray(i);
-                [r[0] * z, r[1] * z, z]
-            } else {
-                [0.0; 3]
-            }
-        };
-        normals_by(vertex, l0.width, l0.height, &mut l0.normal);
+        normals_by(|i| vertex_from_depth(camera, depth_m, i), l0.width, l0.height, &mut l0.normal);
     }
 
     /// As [`MapPyramid::build`] but keeping level 0's normals as they are (the predicted view sets them).
@@ -134,6 +118,18 @@ impl MapPyramid {
                 }
             }
         }
+    }
+}
+
+/// The camera-frame vertex of level-0 pixel `i` at depth `depth_m[i]` (metres; 0: invalid, the zero vertex).
+#[inline(always)]
+fn vertex_from_depth(camera: &FusionCamera, depth_m: &[f32], i: usize) -> [f32; 3] {
+    let z = depth_m[i];
+    if z > 0.0 {
+        let r = camera.ray(i);
+        [r[0] * z, r[1] * z, z]
+    } else {
+        [0.0; 3]
     }
 }
 
@@ -359,6 +355,7 @@ fn compute_gradients(level: &mut LevelMaps) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use robots::{CameraModel, Intrinsics};
 
     /// 3x3 binomial smoothing of the intensity (invalid pixels stay invalid and give no weight). The kernel
     /// (1 2 1)ᵀ(1 2 1) is separable and so is its validity-masked version: a row pass sums weighted values and
@@ -431,7 +428,6 @@ mod tests {
             }
         });
     }
-    use robots::{CameraModel, Intrinsics};
 
     #[test]
     fn plane_gives_constant_normals_at_every_level() {

@@ -113,10 +113,7 @@ fn render_sequence(args: &FusionBenchArgs) -> anyhow::Result<(BenchSequence, Mes
 
 /// Runs the benchmark.
 pub fn run(args: &FusionBenchArgs) -> anyhow::Result<()> {
-    let base = match &args.params {
-        Some(path) => FusionParams::default().with_overrides_file(path)?,
-        None => FusionParams::default(),
-    };
+    let base = FusionParams::default().with_overrides(args.params.as_deref())?;
     let (seq, truth) = render_sequence(args)?;
     let init = if args.no_kinematics { InitMode::Previous } else { InitMode::PriorMotion };
     let modes = args
