@@ -2,6 +2,22 @@
 
 use serde::{Deserialize, Serialize};
 
+/// How the robot's moving joints are built in rapier.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RobotModel {
+    /// One reduced-coordinate multibody: the joints hold exactly; each substep rebuilds the joint-space mass
+    /// matrix with its Coriolis terms and LU-factors it, and each motor, limit and robot contact constraint
+    /// costs solves with it. The finger coupling (2F-85 mimic joint) is rigid.
+    #[default]
+    Multibody,
+    /// Rigid bodies linked by impulse joints (maximal coordinates): the solver holds the joints together with
+    /// the contacts. Arm servos are force-based PD motors whose gains are scaled each step by the joint's
+    /// inertia about its axis (everything below it, arm and gripper, with the armature of each joint added
+    /// to its link about the joint axis); the mimic finger is servoed to its leader (see
+    /// [`PhysicsParams::finger_sync_stiffness`]) instead of being rigidly coupled.
+    ImpulseJoints,
+}
+
 /// Parameters of one physics world. Defaults: 1 kHz, contact tolerances at the 0.1 mm level, a stiff joint
 /// servo like a position-controlled iiwa, a 2F-85 closing at 50 mm/s with 25 N grip.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -66,7 +82,24 @@ pub struct PhysicsParams {
     /// always in the solver.
     #[serde(default = "yes")]
     pub limits_near_only: bool,
+    /// How the robot's joints are built (multibody or impulse joints).
+    #[serde(default)]
+    pub robot_model: RobotModel,
+    /// [`RobotModel::ImpulseJoints`] only: stiffness of the servo that keeps each finger at the mean of the
+    /// two fingers' travel (N/m), standing in for the 2F-85's linkage; the finger force stays limited to
+    /// [`Self::grip_force_n`]. With [`FINGER_SYNC_DAMPING`] a stalled finger stops the other within
+    /// 2 x damping x speed / stiffness (0.1 mm at the defaults).
+    #[serde(default = "finger_sync_stiffness")]
+    pub finger_sync_stiffness: f64,
 }
+
+fn finger_sync_stiffness() -> f64 {
+    2.0e5
+}
+
+/// Damping of each finger's servo under [`RobotModel::ImpulseJoints`] (N·s/m): the speed servo of the
+/// closing and opening motion.
+pub const FINGER_SYNC_DAMPING: f64 = 200.0;
 
 fn yes() -> bool {
     true
@@ -112,6 +145,8 @@ impl Default for PhysicsParams {
             sleep_angular_rps: 1e-2,
             sleep_after_s: 0.2,
             limits_near_only: true,
+            robot_model: RobotModel::Multibody,
+            finger_sync_stiffness: finger_sync_stiffness(),
         }
     }
 }
@@ -135,6 +170,9 @@ impl PhysicsParams {
         }
         if self.solver_iterations == 0 {
             return Err(bad("solver_iterations", 0.0));
+        }
+        if !(self.finger_sync_stiffness > 0.0 && self.finger_sync_stiffness.is_finite()) {
+            return Err(bad("finger_sync_stiffness", self.finger_sync_stiffness));
         }
         if self.pgs_iterations == 0 {
             return Err(bad("pgs_iterations", 0.0));

@@ -3,10 +3,10 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, UnitQuaternion, Vector3};
 use rapier3d_f64::dynamics::{
-    GenericJointBuilder, JointAxesMask, JointAxis, MotorModel, MultibodyDofCoupling, MultibodyJointHandle,
-    RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
+    GenericJoint, GenericJointBuilder, ImpulseJointHandle, JointAxesMask, JointAxis, MotorModel,
+    MultibodyDofCoupling, MultibodyJointHandle, RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
 };
 use rapier3d_f64::geometry::{
     ColliderBuilder, ColliderHandle, Group, InteractionGroups, InteractionTestMode,
@@ -19,7 +19,9 @@ use serde::{Deserialize, Serialize};
 use super::convert::{iso_from_rapier, iso_to_rapier, mat3_to_rapier, vec_from_rapier, vec_to_rapier};
 use super::error::PhysicsError;
 use super::objects::ObjectSpec;
-use super::params::{PhysicsParams, LIMIT_LOOKAHEAD_STEPS, LIMIT_MARGIN_M, LIMIT_MARGIN_RAD};
+use super::params::{
+    PhysicsParams, RobotModel, FINGER_SYNC_DAMPING, LIMIT_LOOKAHEAD_STEPS, LIMIT_MARGIN_M, LIMIT_MARGIN_RAD,
+};
 use super::plan::{ControlPlan, GripperAction};
 use super::robot::{BodyRole, MovingJointKind, RobotSpec};
 
@@ -140,13 +142,28 @@ pub struct WorldSnapshot {
     pair_stats: BTreeMap<(usize, usize), PairStats>,
 }
 
+/// A robot joint in rapier: a multibody link's joint or an impulse joint (see [`RobotModel`]).
+#[derive(Clone, Copy, Debug)]
+enum JointRef {
+    Multibody(MultibodyJointHandle),
+    Impulse(ImpulseJointHandle),
+}
+
 /// The physics world of one trial.
 pub struct PhysicsWorld {
     rapier: RapierWorld,
     params: PhysicsParams,
     robot: RobotSpec,
     robot_bodies: Vec<RigidBodyHandle>,
-    robot_joints: Vec<Option<MultibodyJointHandle>>,
+    robot_joints: Vec<Option<JointRef>>,
+    /// Per body with a joint: the joint frame in the parent body and in the body (rapier's frames 1 and 2,
+    /// x along the axis); the joint coordinate of impulse joints is measured between them.
+    joint_frames: Vec<Option<(Isometry3<f64>, Isometry3<f64>)>>,
+    /// Per body: the bodies at or below it (itself first).
+    subtree: Vec<Vec<usize>>,
+    /// Per body: the inertia about its centre of mass in body axes used by the world (kg·m²), armature
+    /// included under [`RobotModel::ImpulseJoints`].
+    body_inertia: Vec<Matrix3<f64>>,
     /// Robot bodies of the arm joints (revolute, not mimic), in spec order.
     arm_joints: Vec<usize>,
     gripper: Option<GripperHandles>,
@@ -167,6 +184,11 @@ const G_STATIC: Group = Group::GROUP_3;
 
 fn groups(member: Group, filter: Group) -> InteractionGroups {
     InteractionGroups::new(member, filter, InteractionTestMode::And)
+}
+
+/// An arm joint: revolute and not following another.
+fn is_arm_joint(j: &super::robot::RobotJoint) -> bool {
+    j.kind == MovingJointKind::Revolute && j.mimic.is_none()
 }
 
 /// Rotation taking the x axis onto `axis` (rapier's joints move along/about their frame's x).
@@ -260,15 +282,26 @@ impl PhysicsWorld {
             };
             t_world_body.push(t);
         }
+        let impulse = params.robot_model == RobotModel::ImpulseJoints;
         let mut robot_bodies = Vec::with_capacity(bodies_spec.len());
         let mut robot_joints = Vec::with_capacity(bodies_spec.len());
+        let mut joint_frames = Vec::with_capacity(bodies_spec.len());
+        let mut body_inertia = Vec::with_capacity(bodies_spec.len());
         for (b, body) in bodies_spec.iter().enumerate() {
             let builder =
                 if body.parent.is_none() { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
+            // Impulse joints have no joint-space armature: the rotor's reflected inertia goes to the link
+            // about the joint axis (the same term in the joint's own equation; it also turns with the links
+            // above, which a rotor geared to the joint would not).
+            let mut inertia = body.inertia;
+            if let Some(j) = body.joint.as_ref().filter(|j| impulse && is_arm_joint(j)) {
+                inertia += j.axis.into_inner() * j.axis.transpose() * params.arm_armature;
+            }
+            body_inertia.push(inertia);
             let mprops = MassProperties::with_inertia_matrix(
                 vec_to_rapier(&body.com),
                 body.mass,
-                mat3_to_rapier(&body.inertia),
+                mat3_to_rapier(&inertia),
             );
             let gravity_scale = if params.gravity_compensation { 0.0 } else { 1.0 };
             let rb = builder
@@ -319,13 +352,26 @@ impl PhysicsWorld {
                     if j.lower.is_finite() && j.upper.is_finite() {
                         gj = gj.limits(axis, [j.lower, j.upper]);
                     }
-                    let handle = rapier
-                        .multibody_joints
-                        .insert(robot_bodies[p], h, gj.build(), true)
-                        .ok_or_else(|| robot_err(format!("joint '{}' would close a loop", j.name)))?;
-                    Some(handle)
+                    joint_frames.push(Some((frame1, frame2)));
+                    if impulse {
+                        Some(JointRef::Impulse(rapier.impulse_joints.insert(
+                            robot_bodies[p],
+                            h,
+                            gj.build(),
+                            true,
+                        )))
+                    } else {
+                        let handle = rapier
+                            .multibody_joints
+                            .insert(robot_bodies[p], h, gj.build(), true)
+                            .ok_or_else(|| robot_err(format!("joint '{}' would close a loop", j.name)))?;
+                        Some(JointRef::Multibody(handle))
+                    }
                 }
-                _ => None,
+                _ => {
+                    joint_frames.push(None);
+                    None
+                }
             };
             robot_joints.push(joint_handle);
         }
@@ -352,7 +398,11 @@ impl PhysicsWorld {
                 b.joint.as_ref().and_then(|j| j.mimic.as_ref()).is_some_and(|m| &m.leader == leader_name)
             });
         }
-        if let Some(first) = robot_joints.iter().flatten().next().copied() {
+        let first_multibody = robot_joints.iter().flatten().find_map(|j| match j {
+            JointRef::Multibody(h) => Some(*h),
+            JointRef::Impulse(_) => None,
+        });
+        if let Some(first) = first_multibody {
             let (mb, _) =
                 rapier.multibody_joints.get_mut(first).ok_or_else(|| robot_err("no multibody".into()))?;
             let mut disp = vec![0.0; mb.ndofs()];
@@ -459,6 +509,13 @@ impl PhysicsWorld {
             rapier.colliders.insert_with_parent(c, h, &mut rapier.bodies);
         }
 
+        let mut subtree: Vec<Vec<usize>> = (0..bodies_spec.len()).map(|b| vec![b]).collect();
+        for b in (0..bodies_spec.len()).rev() {
+            if let Some(p) = bodies_spec[b].parent {
+                let below = subtree[b].clone();
+                subtree[p].extend(below);
+            }
+        }
         let hold_q = arm_joints.iter().map(|&b| initial[b]).collect();
         let gripper_default = match &gripper {
             Some(g) if initial[g.leader] < 0.5 * (g.lower + g.upper) => GripperAction::Close,
@@ -470,6 +527,9 @@ impl PhysicsWorld {
             robot: spec.robot.clone(),
             robot_bodies,
             robot_joints,
+            joint_frames,
+            subtree,
+            body_inertia,
             arm_joints,
             gripper,
             objects,
@@ -590,30 +650,62 @@ impl PhysicsWorld {
         }
         let w = 2.0 * std::f64::consts::PI * self.params.arm_servo_hz;
         let (k, c) = (w * w, 2.0 * self.params.arm_damping_ratio * w);
-        for (i, &b) in self.arm_joints.iter().enumerate() {
-            let Some(h) = self.robot_joints[b] else { continue };
+        let impulse = self.params.robot_model == RobotModel::ImpulseJoints;
+        for i in 0..self.arm_joints.len() {
+            let b = self.arm_joints[i];
             let effort = self.robot.bodies[b].joint.as_ref().map_or(0.0, |j| j.effort);
-            if let Some((mb, id)) = self.rapier.multibody_joints.get_mut(h) {
-                if let Some(link) = mb.link_mut(id) {
-                    let d = &mut link.joint.data;
-                    d.set_motor_model(JointAxis::AngX, MotorModel::AccelerationBased);
-                    d.set_motor(JointAxis::AngX, q_t[i], qd_t[i], k, c);
-                    d.set_motor_max_force(JointAxis::AngX, effort);
-                }
+            // The multibody's acceleration-based motor scales the gains by the joint's inertia from the
+            // mass matrix; an impulse joint's would use the two adjacent links only, so the gains are scaled
+            // here by the inertia about the axis of everything below the joint.
+            let (model, stiffness, damping) = if impulse {
+                let m = self.axis_inertia(b);
+                (MotorModel::ForceBased, k * m, c * m)
+            } else {
+                (MotorModel::AccelerationBased, k, c)
+            };
+            if let Some(d) = self.joint_data_mut(b) {
+                d.set_motor_model(JointAxis::AngX, model);
+                d.set_motor(JointAxis::AngX, q_t[i], qd_t[i], stiffness, damping);
+                d.set_motor_max_force(JointAxis::AngX, effort);
             }
         }
-        if let Some(g) = &self.gripper {
-            let Some(h) = self.robot_joints[g.leader] else { return };
-            // Velocity servo towards the stop, saturating at the grip force. The mimic coupling shares the
-            // actuator's force between the two fingers, so the actuator gives twice the pad force.
-            let v = match grip {
-                GripperAction::Open => self.params.finger_speed_mps,
-                GripperAction::Close => -self.params.finger_speed_mps,
-            };
-            let max_force = if g.follower.is_some() { 2.0 } else { 1.0 } * self.params.grip_force_n;
-            if let Some((mb, id)) = self.rapier.multibody_joints.get_mut(h) {
-                if let Some(link) = mb.link_mut(id) {
-                    let d = &mut link.joint.data;
+        let Some(g) = self.gripper.clone() else { return };
+        // Velocity servo towards the stop, saturating at the grip force.
+        let v = match grip {
+            GripperAction::Open => self.params.finger_speed_mps,
+            GripperAction::Close => -self.params.finger_speed_mps,
+        };
+        let f = self.params.grip_force_n;
+        let mimic = g.follower.and_then(|b| {
+            self.robot.bodies[b].joint.as_ref().and_then(|j| j.mimic.as_ref()).map(|m| (b, m.clone()))
+        });
+        match mimic {
+            Some((follower, m)) if impulse && m.multiplier != 0.0 => {
+                // Each finger servoed to where the mean of the two (in the leader's coordinate) will be
+                // after this step at the commanded speed: free fingers close together at that speed; a
+                // stalled finger holds the other back (0.1 mm), as the linkage would; each finger's force
+                // stays within the grip force.
+                let (Some((ql, _)), Some((qf, _))) = (self.joint_state(g.leader), self.joint_state(follower))
+                else {
+                    return;
+                };
+                let target = 0.5 * (ql + (qf - m.offset) / m.multiplier) + v * self.params.dt;
+                let (kf, df) = (self.params.finger_sync_stiffness, FINGER_SYNC_DAMPING);
+                for (b, pos, vel) in
+                    [(g.leader, target, v), (follower, m.multiplier * target + m.offset, m.multiplier * v)]
+                {
+                    if let Some(d) = self.joint_data_mut(b) {
+                        d.set_motor_model(JointAxis::LinX, MotorModel::ForceBased);
+                        d.set_motor(JointAxis::LinX, pos, vel, kf, df);
+                        d.set_motor_max_force(JointAxis::LinX, f);
+                    }
+                }
+            }
+            _ => {
+                // The mimic coupling shares the actuator's force between the two fingers, so the actuator
+                // gives twice the pad force.
+                let max_force = if g.follower.is_some() { 2.0 } else { 1.0 } * f;
+                if let Some(d) = self.joint_data_mut(g.leader) {
                     d.set_motor_model(JointAxis::LinX, MotorModel::ForceBased);
                     d.set_motor_velocity(JointAxis::LinX, v, 1.0e5);
                     d.set_motor_max_force(JointAxis::LinX, max_force);
@@ -622,33 +714,104 @@ impl PhysicsWorld {
         }
     }
 
+    /// The rapier data of body `b`'s joint (multibody link joint or impulse joint).
+    fn joint_data_mut(&mut self, b: usize) -> Option<&mut GenericJoint> {
+        match self.robot_joints.get(b).copied().flatten()? {
+            JointRef::Multibody(h) => {
+                let (mb, id) = self.rapier.multibody_joints.get_mut(h)?;
+                mb.link_mut(id).map(|l| &mut l.joint.data)
+            }
+            JointRef::Impulse(h) => self.rapier.impulse_joints.get_mut(h, false).map(|j| &mut j.data),
+        }
+    }
+
+    /// Position (rad or m) and speed (rad/s or m/s) of body `b`'s joint. Impulse joints: measured between
+    /// the joint frames on the parent and on the body, as rapier's motors and limits measure it.
+    fn joint_state(&self, b: usize) -> Option<(f64, f64)> {
+        let kind = self.robot.bodies[b].joint.as_ref()?.kind;
+        match self.robot_joints.get(b).copied().flatten()? {
+            JointRef::Multibody(h) => {
+                let (mb, id) = self.rapier.multibody_joints.get(h)?;
+                let link = mb.link(id)?;
+                let coord = match kind {
+                    MovingJointKind::Revolute => 3,
+                    MovingJointKind::Prismatic => 0,
+                };
+                let q = link.joint().coords()[coord];
+                let qd = mb.joint_velocity(link).iter().next().copied().unwrap_or(0.0);
+                Some((q, qd))
+            }
+            JointRef::Impulse(_) => {
+                let p = self.robot.bodies[b].parent?;
+                let (f1, f2) = self.joint_frames[b]?;
+                let rb1 = &self.rapier.bodies[self.robot_bodies[p]];
+                let rb2 = &self.rapier.bodies[self.robot_bodies[b]];
+                let w1 = iso_from_rapier(rb1.position()) * f1;
+                let w2 = iso_from_rapier(rb2.position()) * f2;
+                let rel = w1.inverse() * w2;
+                let axis = w1.rotation * Vector3::x();
+                match kind {
+                    MovingJointKind::Revolute => {
+                        let r = rel.rotation.quaternion();
+                        let (x, w) = if r.w < 0.0 { (-r.i, -r.w) } else { (r.i, r.w) };
+                        let qd = (vec_from_rapier(rb2.angvel()) - vec_from_rapier(rb1.angvel())).dot(&axis);
+                        Some((2.0 * x.atan2(w), qd))
+                    }
+                    MovingJointKind::Prismatic => {
+                        let at = super::convert::point_to_rapier(&Point3::from(w2.translation.vector));
+                        let v = vec_from_rapier(rb2.velocity_at_point(at))
+                            - vec_from_rapier(rb1.velocity_at_point(at));
+                        Some((rel.translation.vector.x, v.dot(&axis)))
+                    }
+                }
+            }
+        }
+    }
+
+    /// Inertia about body `b`'s joint axis of everything at or below it with the joints below held (kg·m²):
+    /// the joint's diagonal entry of the joint-space mass matrix, armature included under
+    /// [`RobotModel::ImpulseJoints`].
+    fn axis_inertia(&self, b: usize) -> f64 {
+        let (Some(p), Some((f1, _))) = (self.robot.bodies[b].parent, self.joint_frames[b]) else {
+            return 0.0;
+        };
+        let w1 = iso_from_rapier(self.rapier.bodies[self.robot_bodies[p]].position()) * f1;
+        let u = w1.rotation * Vector3::x();
+        let o = Point3::from(w1.translation.vector);
+        let mut m = 0.0;
+        for &d in &self.subtree[b] {
+            let body = &self.robot.bodies[d];
+            let t = iso_from_rapier(self.rapier.bodies[self.robot_bodies[d]].position());
+            let r = t * Point3::from(body.com) - o;
+            let u_body = t.rotation.inverse() * u;
+            m += body.mass * u.cross(&r).norm_squared() + u_body.dot(&(self.body_inertia[d] * u_body));
+        }
+        m
+    }
+
     /// Puts each limited joint's limit in the solver only while the joint is near it (see
     /// [`PhysicsParams::limits_near_only`]); with the option off, every limit stays in.
     fn update_limit_set(&mut self) {
         let dt = self.params.dt;
-        for (b, body) in self.robot.bodies.iter().enumerate() {
-            let Some(j) = &body.joint else { continue };
+        for b in 0..self.robot.bodies.len() {
+            let Some(j) = &self.robot.bodies[b].joint else { continue };
             if !(j.lower.is_finite() && j.upper.is_finite()) {
                 continue;
             }
-            let Some(h) = self.robot_joints[b] else { continue };
-            let Some((mb, id)) = self.rapier.multibody_joints.get_mut(h) else { continue };
-            let (axis, coord, margin) = match j.kind {
-                MovingJointKind::Revolute => (JointAxis::AngX, 3, LIMIT_MARGIN_RAD),
-                MovingJointKind::Prismatic => (JointAxis::LinX, 0, LIMIT_MARGIN_M),
+            let (lower, upper) = (j.lower, j.upper);
+            let (axis, margin) = match j.kind {
+                MovingJointKind::Revolute => (JointAxis::AngX, LIMIT_MARGIN_RAD),
+                MovingJointKind::Prismatic => (JointAxis::LinX, LIMIT_MARGIN_M),
             };
-            let near = match mb.link(id) {
-                Some(link) if self.params.limits_near_only => {
-                    let q = link.joint().coords()[coord];
-                    let qd = mb.joint_velocity(link).iter().next().copied().unwrap_or(0.0);
+            let near = match self.joint_state(b) {
+                Some((q, qd)) if self.params.limits_near_only => {
                     let reach = margin + LIMIT_LOOKAHEAD_STEPS * qd.abs() * dt;
                     // A NaN coordinate keeps the limit in.
-                    !(q - j.lower >= reach && j.upper - q >= reach)
+                    !(q - lower >= reach && upper - q >= reach)
                 }
                 _ => true,
             };
-            if let Some(link) = mb.link_mut(id) {
-                let d = &mut link.joint.data;
+            if let Some(d) = self.joint_data_mut(b) {
                 if near {
                     d.limit_axes.insert(axis.into());
                 } else {
@@ -823,25 +986,9 @@ impl PhysicsWorld {
 
     /// Current position of a moving joint (rad or m).
     pub fn joint_position(&self, joint: &str) -> Result<f64, PhysicsError> {
-        let b = self
-            .robot
-            .body_of_joint(joint)
-            .ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: joint.to_string() })?;
-        let h = self.robot_joints[b]
-            .ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: joint.to_string() })?;
-        let (mb, id) = self
-            .rapier
-            .multibody_joints
-            .get(h)
-            .ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: joint.to_string() })?;
-        let link =
-            mb.link(id).ok_or_else(|| PhysicsError::Unknown { kind: "joint", name: joint.to_string() })?;
-        let coords = link.joint().coords();
-        let axis = match self.robot.bodies[b].joint.as_ref().map(|j| j.kind) {
-            Some(MovingJointKind::Prismatic) => 0,
-            _ => 3,
-        };
-        Ok(coords[axis])
+        let unknown = || PhysicsError::Unknown { kind: "joint", name: joint.to_string() };
+        let b = self.robot.body_of_joint(joint).ok_or_else(unknown)?;
+        self.joint_state(b).map(|(q, _)| q).ok_or_else(unknown)
     }
 
     /// Positions of the arm joints, in [`Self::arm_joint_names`] order (rad).

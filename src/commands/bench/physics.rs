@@ -2,9 +2,27 @@
 //! (the oil-change scene, arm swaying), rapier3d-f64.
 
 use anyhow::Context;
-use clap::Args;
+use clap::{Args, ValueEnum};
 use sim::physics::setup::world_from_scene;
-use sim::physics::{bench, PhysicsParams, PhysicsWorld};
+use sim::physics::{bench, PhysicsParams, PhysicsWorld, RobotModel};
+
+/// How the robot's joints are built in rapier (`sim::physics::RobotModel`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RobotModelChoice {
+    /// One reduced-coordinate multibody (the default).
+    Multibody,
+    /// Rigid bodies linked by impulse joints.
+    Impulse,
+}
+
+impl From<RobotModelChoice> for RobotModel {
+    fn from(c: RobotModelChoice) -> Self {
+        match c {
+            RobotModelChoice::Multibody => RobotModel::Multibody,
+            RobotModelChoice::Impulse => RobotModel::ImpulseJoints,
+        }
+    }
+}
 
 /// Arguments of `dsr bench physics`.
 #[derive(Debug, Args)]
@@ -30,6 +48,9 @@ pub struct PhysicsBenchArgs {
     /// PGS sweeps per substep (default: `PhysicsParams`'s).
     #[arg(long)]
     pub pgs_sweeps: Option<usize>,
+    /// Robot joints as one multibody or as impulse joints (default: `PhysicsParams`'s).
+    #[arg(long, value_enum)]
+    pub robot_model: Option<RobotModelChoice>,
     /// Print JSON instead of a line of text.
     #[arg(long)]
     pub json: bool,
@@ -48,6 +69,7 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
     let params = PhysicsParams {
         solver_iterations: args.substeps.unwrap_or(defaults.solver_iterations),
         pgs_iterations: args.pgs_sweeps.unwrap_or(defaults.pgs_iterations),
+        robot_model: args.robot_model.map_or(defaults.robot_model, RobotModel::from),
         ..defaults
     };
     let mut world = PhysicsWorld::new(&spec, params)?;
