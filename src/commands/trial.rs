@@ -16,8 +16,9 @@ use scenes::{ObjectClass, Scene, SceneInstance};
 use sim::physics::PhysicsParams;
 use sim::scoring::{NamedPose, TaskKind, TrialInputs, TrialOutcome, TrialResult};
 
+use crate::commands::bench::physics::RobotModelChoice;
 use crate::pipeline::trial::{
-    cap_grasp_trial_detailed, funnel_insertion_trial, offset_pose, random_placement_instance,
+    cap_grasp_trial_with, funnel_insertion_trial_with, offset_pose, random_placement_instance,
 };
 
 /// Which tasks to run.
@@ -67,6 +68,9 @@ pub struct TrialArgs {
     /// Output directory (results.jsonl).
     #[arg(long, default_value = "out/trial")]
     pub out: PathBuf,
+    /// Robot joints as one multibody or as impulse joints (default: `PhysicsParams`'s).
+    #[arg(long, value_enum)]
+    pub robot_model: Option<RobotModelChoice>,
     /// Print the JSON lines instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -99,7 +103,9 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let path = args.out.join("results.jsonl");
     let mut file = std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
-    let params = PhysicsParams::default();
+    let defaults = PhysicsParams::default();
+    let params =
+        PhysicsParams { robot_model: args.robot_model.map_or(defaults.robot_model, Into::into), ..defaults };
     let tasks: &[TaskKind] = match args.task {
         TaskChoice::Grasp => &[TaskKind::CapGrasp],
         TaskChoice::Insert => &[TaskKind::FunnelInsertion],
@@ -147,7 +153,7 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
             };
             let (result, metric_mm, slip_mm) = match task {
                 TaskKind::CapGrasp => {
-                    let d = cap_grasp_trial_detailed(&inst, &t_est, &source)?;
+                    let d = cap_grasp_trial_with(&inst, &t_est, &source, &params)?;
                     let r = TrialResult {
                         task: *task,
                         inputs,
@@ -163,7 +169,7 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
                     (r, d.trial.lift_mm, None)
                 }
                 TaskKind::FunnelInsertion => {
-                    let f = funnel_insertion_trial(&inst, &t_est, &source)?;
+                    let f = funnel_insertion_trial_with(&inst, &t_est, &source, &params)?;
                     let r = TrialResult {
                         task: *task,
                         inputs,

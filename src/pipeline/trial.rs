@@ -101,6 +101,16 @@ pub fn cap_grasp_trial_detailed(
     t_world_engine_estimate: &Isometry3<f64>,
     pose_source: &str,
 ) -> anyhow::Result<CapGraspDetail> {
+    cap_grasp_trial_with(inst, t_world_engine_estimate, pose_source, &PhysicsParams::default())
+}
+
+/// [`cap_grasp_trial_detailed`] in a physics world with `params`.
+pub fn cap_grasp_trial_with(
+    inst: &SceneInstance,
+    t_world_engine_estimate: &Isometry3<f64>,
+    pose_source: &str,
+    params: &PhysicsParams,
+) -> anyhow::Result<CapGraspDetail> {
     let t0 = Instant::now();
     let r = &inst.robot;
     let q_start = r.arm_q.unwrap_or(ARM_Q_PARKED);
@@ -141,8 +151,7 @@ pub fn cap_grasp_trial_detailed(
     let sys = system();
     let spec = sim::physics::setup::world_from_scene(&sys, inst, &ARM_Q_PARKED)
         .context("building the physics world")?;
-    let mut world =
-        PhysicsWorld::new(&spec, PhysicsParams::default()).context("creating the physics world")?;
+    let mut world = PhysicsWorld::new(&spec, params.clone()).context("creating the physics world")?;
     world.set_plan(control_plan(&plan.plan)).context("loading the plan")?;
     let mut monitor = TrialMonitor::new(&world, "cap", "engine")?;
     monitor.run_plan(&mut world, 0.5, None);
@@ -317,6 +326,16 @@ pub fn funnel_insertion_trial(
     t_world_engine_estimate: &Isometry3<f64>,
     pose_source: &str,
 ) -> anyhow::Result<FunnelInsertionTrial> {
+    funnel_insertion_trial_with(inst, t_world_engine_estimate, pose_source, &PhysicsParams::default())
+}
+
+/// [`funnel_insertion_trial`] in a physics world with `params`.
+pub fn funnel_insertion_trial_with(
+    inst: &SceneInstance,
+    t_world_engine_estimate: &Isometry3<f64>,
+    pose_source: &str,
+    physics: &PhysicsParams,
+) -> anyhow::Result<FunnelInsertionTrial> {
     let t0 = Instant::now();
     let r = &inst.robot;
     let q_start = r.arm_q.unwrap_or(ARM_Q_PARKED);
@@ -396,8 +415,7 @@ pub fn funnel_insertion_trial(
             *value = funnel::FUNNEL_COLLAR_RADIUS_M + FUNNEL_PAD_GAP_M;
         }
     }
-    let mut world =
-        PhysicsWorld::new(&spec, PhysicsParams::default()).context("creating the physics world")?;
+    let mut world = PhysicsWorld::new(&spec, physics.clone()).context("creating the physics world")?;
     let hold = ControlPlan {
         arm: JointPath {
             joint_names: world.arm_joint_names(),

@@ -14,8 +14,17 @@ pub enum RobotModel {
     /// the contacts. Arm servos are force-based PD motors whose gains are scaled each step by the joint's
     /// inertia about its axis (everything below it, arm and gripper, with the armature of each joint added
     /// to its link about the joint axis); the mimic finger is servoed to its leader (see
-    /// [`PhysicsParams::finger_sync_stiffness`]) instead of being rigidly coupled.
+    /// [`PhysicsParams::finger_sync_stiffness`]) instead of being rigidly coupled. An experiment, not a
+    /// replacement: the arm tracks (flange within 1 mm) and the world tests pass, but the grasp does not
+    /// hold (the cap slips millimetres at 0.2 m/s, the funnel slides in the hand), and the step is only
+    /// ~0.9x the multibody's (README, physics numbers).
     ImpulseJoints,
+    /// The arm's joints as impulse joints (as [`Self::ImpulseJoints`]) and the fingers as a small multibody
+    /// rooted at the hand link (its free 6-DoF root plus the two finger joints, rigidly coupled as in
+    /// [`Self::Multibody`]): exact finger joints and coupling, an 8-DoF mass matrix over 3 links instead of
+    /// 9 DoF over 10. An experiment: every sim test but the 2.5 mm offset insertion passes (the funnel slips
+    /// in the hand and lands on the rim), and the step is no faster than the multibody's.
+    ImpulseArm,
 }
 
 /// Parameters of one physics world. Defaults: 1 kHz, contact tolerances at the 0.1 mm level, a stiff joint
@@ -94,12 +103,12 @@ pub struct PhysicsParams {
 }
 
 fn finger_sync_stiffness() -> f64 {
-    2.0e5
+    1.0e7
 }
 
 /// Damping of each finger's servo under [`RobotModel::ImpulseJoints`] (N·s/m): the speed servo of the
-/// closing and opening motion.
-pub const FINGER_SYNC_DAMPING: f64 = 200.0;
+/// closing and opening motion, stiff enough that a stalled finger's force saturates at the grip force.
+pub const FINGER_SYNC_DAMPING: f64 = 1.0e4;
 
 fn yes() -> bool {
     true

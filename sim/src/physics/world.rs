@@ -282,7 +282,8 @@ impl PhysicsWorld {
             };
             t_world_body.push(t);
         }
-        let impulse = params.robot_model == RobotModel::ImpulseJoints;
+        let impulse_arm = params.robot_model != RobotModel::Multibody;
+        let impulse_fingers = params.robot_model == RobotModel::ImpulseJoints;
         let mut robot_bodies = Vec::with_capacity(bodies_spec.len());
         let mut robot_joints = Vec::with_capacity(bodies_spec.len());
         let mut joint_frames = Vec::with_capacity(bodies_spec.len());
@@ -294,7 +295,7 @@ impl PhysicsWorld {
             // about the joint axis (the same term in the joint's own equation; it also turns with the links
             // above, which a rotor geared to the joint would not).
             let mut inertia = body.inertia;
-            if let Some(j) = body.joint.as_ref().filter(|j| impulse && is_arm_joint(j)) {
+            if let Some(j) = body.joint.as_ref().filter(|j| impulse_arm && is_arm_joint(j)) {
                 inertia += j.axis.into_inner() * j.axis.transpose() * params.arm_armature;
             }
             body_inertia.push(inertia);
@@ -353,7 +354,7 @@ impl PhysicsWorld {
                         gj = gj.limits(axis, [j.lower, j.upper]);
                     }
                     joint_frames.push(Some((frame1, frame2)));
-                    if impulse {
+                    if if is_arm_joint(j) { impulse_arm } else { impulse_fingers } {
                         Some(JointRef::Impulse(rapier.impulse_joints.insert(
                             robot_bodies[p],
                             h,
@@ -413,8 +414,10 @@ impl PhysicsWorld {
                 robot_bodies.iter().map(|h| link_of(&rapier.multibody_joints, *h)).collect();
             let (mb, _) =
                 rapier.multibody_joints.get_mut(first).ok_or_else(|| robot_err("no multibody".into()))?;
-            for (b, body) in bodies_spec.iter().enumerate() {
-                let (Some(_), Some(id)) = (&body.joint, ids[b]) else { continue };
+            for b in 0..bodies_spec.len() {
+                // Multibody joints only (under RobotModel::ImpulseArm the hand is the root of the fingers'
+                // multibody and its own joint is an impulse joint).
+                let (Some(JointRef::Multibody(_)), Some(id)) = (robot_joints[b], ids[b]) else { continue };
                 let Some(link) = mb.link(id) else { continue };
                 let a = link.assembly_id();
                 disp[a] = initial[b];
@@ -442,7 +445,8 @@ impl PhysicsWorld {
                     });
                 }
             }
-            mb.forward_kinematics(&rapier.bodies, false);
+            // A free root (the hand under RobotModel::ImpulseArm) starts where its rigid body is.
+            mb.forward_kinematics(&rapier.bodies, impulse_arm);
             mb.update_rigid_bodies(&mut rapier.bodies, false);
         }
 
@@ -650,14 +654,14 @@ impl PhysicsWorld {
         }
         let w = 2.0 * std::f64::consts::PI * self.params.arm_servo_hz;
         let (k, c) = (w * w, 2.0 * self.params.arm_damping_ratio * w);
-        let impulse = self.params.robot_model == RobotModel::ImpulseJoints;
+        let is_impulse = |j: Option<JointRef>| matches!(j, Some(JointRef::Impulse(_)));
         for i in 0..self.arm_joints.len() {
             let b = self.arm_joints[i];
             let effort = self.robot.bodies[b].joint.as_ref().map_or(0.0, |j| j.effort);
             // The multibody's acceleration-based motor scales the gains by the joint's inertia from the
             // mass matrix; an impulse joint's would use the two adjacent links only, so the gains are scaled
             // here by the inertia about the axis of everything below the joint.
-            let (model, stiffness, damping) = if impulse {
+            let (model, stiffness, damping) = if is_impulse(self.robot_joints[b]) {
                 let m = self.axis_inertia(b);
                 (MotorModel::ForceBased, k * m, c * m)
             } else {
@@ -680,7 +684,7 @@ impl PhysicsWorld {
             self.robot.bodies[b].joint.as_ref().and_then(|j| j.mimic.as_ref()).map(|m| (b, m.clone()))
         });
         match mimic {
-            Some((follower, m)) if impulse && m.multiplier != 0.0 => {
+            Some((follower, m)) if is_impulse(self.robot_joints[g.leader]) && m.multiplier != 0.0 => {
                 // Each finger servoed to where the mean of the two (in the leader's coordinate) will be
                 // after this step at the commanded speed: free fingers close together at that speed; a
                 // stalled finger holds the other back (0.1 mm), as the linkage would; each finger's force

@@ -13,6 +13,8 @@ pub enum RobotModelChoice {
     Multibody,
     /// Rigid bodies linked by impulse joints.
     Impulse,
+    /// The arm on impulse joints, the fingers as a multibody rooted at the hand.
+    ImpulseArm,
 }
 
 impl From<RobotModelChoice> for RobotModel {
@@ -20,6 +22,7 @@ impl From<RobotModelChoice> for RobotModel {
         match c {
             RobotModelChoice::Multibody => RobotModel::Multibody,
             RobotModelChoice::Impulse => RobotModel::ImpulseJoints,
+            RobotModelChoice::ImpulseArm => RobotModel::ImpulseArm,
         }
     }
 }
