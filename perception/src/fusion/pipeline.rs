@@ -82,7 +82,8 @@ pub struct StageTimes {
     pub fuse_update_ms: f64,
     /// Clean-up: removal of unstable surfels, merging of duplicates.
     pub cleanup_ms: f64,
-    /// Predicted view (surfel splatting and its pyramid) for the next frame.
+    /// Predicted view (surfel splatting and its pyramid) of the previous frame, which this frame tracks
+    /// against: rendered at the start of this frame, beside (overlapping) `filter_ms` to `pyramid_ms`.
     pub predict_ms: f64,
     /// Of `predict_ms`: the pyramid of the predicted view (the rest is splatting).
     pub predict_pyramid_ms: f64,
@@ -118,11 +119,10 @@ pub struct FrameReport {
     pub times: StageTimes,
 }
 
-/// The dense semantic mapper: feed it frames in order with [`Fusion::process`].
+/// The live frame's buffers: depth, filtered depth, labels and colour on the depth pixels, and the live
+/// pyramid; rewritten every frame by [`LiveFrame::prepare`].
 #[derive(Debug)]
-pub struct Fusion {
-    params: FusionParams,
-    camera: FusionCamera,
+struct LiveFrame {
     registration: Option<ColorRegistration>,
     filter: BilateralFilter,
     raw_m: Vec<f32>,
@@ -130,9 +130,40 @@ pub struct Fusion {
     scratch: Vec<f32>,
     labels: Vec<u8>,
     colors: Vec<[u8; 3]>,
-    status: Vec<u8>,
     live: MapPyramid,
+}
+
+/// What [`LiveFrame::prepare`] found and how long it took.
+#[derive(Clone, Copy, Debug)]
+struct Prepared {
+    valid: usize,
+    has_color: bool,
+    intensity: PredictedIntensity,
+    filter_ms: f64,
+    register_ms: f64,
+    pyramid_ms: f64,
+    vertex_normal_ms: f64,
+}
+
+/// A predicted view still to be rendered: the pose and what its intensity map holds.
+#[derive(Clone, Copy, Debug)]
+struct PendingPrediction {
+    t_world_camera: Isometry3<f64>,
+    intensity: PredictedIntensity,
+}
+
+/// The dense semantic mapper: feed it frames in order with [`Fusion::process`].
+#[derive(Debug)]
+pub struct Fusion {
+    params: FusionParams,
+    camera: FusionCamera,
+    frame_buffers: LiveFrame,
+    status: Vec<u8>,
     prediction: Prediction,
+    /// The view of the map at the last frame's pose, which the next frame tracks against: rendered at the
+    /// start of the next [`Fusion::process`], beside that frame's preprocessing (they share no data, and
+    /// together they keep both cores busy where each alone has serial stretches).
+    pending: Option<PendingPrediction>,
     track_scratch: TrackScratch,
     map: SurfelMap,
     frame: u32,
@@ -144,6 +175,114 @@ pub struct Fusion {
 
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
+}
+
+impl LiveFrame {
+    /// Depth to metres and the bilateral filter, labels and colour onto the depth pixels, the live pyramid.
+    fn prepare(
+        &mut self,
+        camera: &FusionCamera,
+        input: &FrameInput,
+        p: &FusionParams,
+    ) -> Result<Prepared, FusionError> {
+        let t0 = Instant::now();
+        // Depth to metres, range-gated.
+        let (min_m, max_m, scale) = (p.min_depth_m, p.max_depth_m, input.depth_scale_m);
+        let valid: usize = self
+            .raw_m
+            .par_iter_mut()
+            .zip(input.depth.as_raw().par_iter())
+            .map(|(o, &d)| {
+                let z = d as f32 * scale;
+                if d == 0 || d == u16::MAX || z < min_m || z > max_m {
+                    *o = 0.0;
+                    0
+                } else {
+                    *o = z;
+                    1
+                }
+            })
+            .sum();
+        if valid == 0 {
+            return Err(FusionError::NoValidDepth { index: input.index, min_m, max_m });
+        }
+        let (w, h) = (camera.width(), camera.height());
+        self.filter.apply(&self.raw_m, w, h, &mut self.scratch, &mut self.filtered_m);
+        let filter_ms = ms(t0);
+
+        let t_reg = Instant::now();
+        // Labels and colour onto the depth pixels.
+        let has_color = input.rgb.is_some();
+        match &mut self.registration {
+            Some(reg) => {
+                if input.rgb.is_some() || input.labels.is_some() {
+                    reg.map_pixels(camera, &self.raw_m);
+                }
+                match input.labels {
+                    Some(l) => reg.sample_labels(l.as_raw(), &mut self.labels),
+                    None => self.labels.fill(NO_LABEL),
+                }
+                if let Some(rgb) = input.rgb {
+                    reg.sample_colors(rgb.as_raw(), &mut self.colors);
+                }
+            }
+            None => {
+                match input.labels {
+                    Some(l) => self.labels.copy_from_slice(l.as_raw()),
+                    None => self.labels.fill(NO_LABEL),
+                }
+                if let Some(rgb) = input.rgb {
+                    self.colors
+                        .par_iter_mut()
+                        .zip(rgb.as_raw().par_chunks(3))
+                        .for_each(|(o, c)| *o = [c[0], c[1], c[2]]);
+                }
+            }
+        }
+
+        let register_ms = ms(t_reg);
+
+        // Live pyramid.
+        let t_pyr = Instant::now();
+        // Normals from the filtered depth; positions from the raw depth, which the map is built from too
+        // (a bilateral filter with σ_r = 30 mm bends depth steps of a few centimetres, which biases ICP
+        // against a map of raw positions).
+        if p.track_raw_vertices {
+            self.live.compute_level0_normals_from_depth(camera, &self.filtered_m);
+            self.live.set_depth(camera, &self.raw_m);
+        } else {
+            self.live.set_depth(camera, &self.filtered_m);
+            self.live.compute_level0_normals();
+        }
+        let vertex_normal_ms = ms(t_pyr);
+        let intensity = match p.mode {
+            TrackingMode::IcpLabel if input.labels.is_some() => {
+                PredictedIntensity::Label(p.label_intensity_scale)
+            }
+            TrackingMode::IcpRgb if has_color => PredictedIntensity::Grey,
+            _ => PredictedIntensity::None,
+        };
+        {
+            let (labels, colors, raw) = (&self.labels, &self.colors, &self.raw_m);
+            let mapped = |i: usize| raw[i] > 0.0;
+            self.live.levels[0].intensity.par_iter_mut().enumerate().for_each(|(i, a)| {
+                *a = match intensity {
+                    PredictedIntensity::None => f32::NAN,
+                    PredictedIntensity::Label(s) => label_intensity(labels[i], s),
+                    PredictedIntensity::Grey => {
+                        if mapped(i) && colors[i] != [0, 0, 0] {
+                            grey(colors[i])
+                        } else {
+                            f32::NAN
+                        }
+                    }
+                };
+            });
+        }
+        self.live.build_from_level0(intensity != PredictedIntensity::None, false);
+        let pyramid_ms = ms(t_pyr);
+        Ok(Prepared { valid, has_color, intensity, filter_ms, register_ms, pyramid_ms, vertex_normal_ms })
+    }
 }
 
 impl Fusion {
@@ -172,17 +311,20 @@ impl Fusion {
             params.bilateral_exact,
         );
         Ok(Self {
-            live: MapPyramid::new(&camera),
+            frame_buffers: LiveFrame {
+                registration,
+                filter,
+                raw_m: vec![0.0; n],
+                filtered_m: vec![0.0; n],
+                scratch: vec![0.0; n],
+                labels: vec![NO_LABEL; n],
+                colors: vec![[0; 3]; n],
+                live: MapPyramid::new(&camera),
+            },
             prediction: Prediction::new(&camera),
+            pending: None,
             track_scratch: TrackScratch::default(),
             params,
-            registration,
-            filter,
-            raw_m: vec![0.0; n],
-            filtered_m: vec![0.0; n],
-            scratch: vec![0.0; n],
-            labels: vec![NO_LABEL; n],
-            colors: vec![[0; 3]; n],
             status: vec![0; n],
             map: SurfelMap::new(),
             frame: 0,
@@ -265,7 +407,7 @@ impl Fusion {
         }
         let want_depth = (self.camera.width() as u32, self.camera.height() as u32);
         Self::check_size("depth", input.depth.dimensions(), want_depth)?;
-        let want_color = match &self.registration {
+        let want_color = match &self.frame_buffers.registration {
             Some(r) => (r.color_camera().width() as u32, r.color_camera().height() as u32),
             None => want_depth,
         };
@@ -283,101 +425,24 @@ impl Fusion {
             });
         }
 
-        // Depth to metres, range-gated.
-        let (min_m, max_m, scale) = (p.min_depth_m, p.max_depth_m, input.depth_scale_m);
-        let valid: usize = self
-            .raw_m
-            .par_iter_mut()
-            .zip(input.depth.as_raw().par_iter())
-            .map(|(o, &d)| {
-                let z = d as f32 * scale;
-                if d == 0 || d == u16::MAX || z < min_m || z > max_m {
-                    *o = 0.0;
-                    0
-                } else {
-                    *o = z;
-                    1
-                }
-            })
-            .sum();
-        if valid == 0 {
-            return Err(FusionError::NoValidDepth { index: input.index, min_m, max_m });
-        }
-        let (w, h) = (self.camera.width(), self.camera.height());
-        self.filter.apply(&self.raw_m, w, h, &mut self.scratch, &mut self.filtered_m);
-        let filter_ms = ms(t0);
-
-        let t_reg = Instant::now();
-        // Labels and colour onto the depth pixels.
-        let has_color = input.rgb.is_some();
-        match &mut self.registration {
-            Some(reg) => {
-                if input.rgb.is_some() || input.labels.is_some() {
-                    reg.map_pixels(&self.camera, &self.raw_m);
-                }
-                match input.labels {
-                    Some(l) => reg.sample_labels(l.as_raw(), &mut self.labels),
-                    None => self.labels.fill(NO_LABEL),
-                }
-                if let Some(rgb) = input.rgb {
-                    reg.sample_colors(rgb.as_raw(), &mut self.colors);
-                }
-            }
-            None => {
-                match input.labels {
-                    Some(l) => self.labels.copy_from_slice(l.as_raw()),
-                    None => self.labels.fill(NO_LABEL),
-                }
-                if let Some(rgb) = input.rgb {
-                    self.colors
-                        .par_iter_mut()
-                        .zip(rgb.as_raw().par_chunks(3))
-                        .for_each(|(o, c)| *o = [c[0], c[1], c[2]]);
-                }
-            }
-        }
-
-        let register_ms = ms(t_reg);
-
-        // Live pyramid.
-        let t_pyr = Instant::now();
-        // Normals from the filtered depth; positions from the raw depth, which the map is built from too
-        // (a bilateral filter with σ_r = 30 mm bends depth steps of a few centimetres, which biases ICP
-        // against a map of raw positions).
-        if p.track_raw_vertices {
-            self.live.compute_level0_normals_from_depth(&self.camera, &self.filtered_m);
-            self.live.set_depth(&self.camera, &self.raw_m);
-        } else {
-            self.live.set_depth(&self.camera, &self.filtered_m);
-            self.live.compute_level0_normals();
-        }
-        let vertex_normal_ms = ms(t_pyr);
-        let intensity = match p.mode {
-            TrackingMode::IcpLabel if input.labels.is_some() => {
-                PredictedIntensity::Label(p.label_intensity_scale)
-            }
-            TrackingMode::IcpRgb if has_color => PredictedIntensity::Grey,
-            _ => PredictedIntensity::None,
-        };
-        {
-            let (labels, colors, raw) = (&self.labels, &self.colors, &self.raw_m);
-            let mapped = |i: usize| raw[i] > 0.0;
-            self.live.levels[0].intensity.par_iter_mut().enumerate().for_each(|(i, a)| {
-                *a = match intensity {
-                    PredictedIntensity::None => f32::NAN,
-                    PredictedIntensity::Label(s) => label_intensity(labels[i], s),
-                    PredictedIntensity::Grey => {
-                        if mapped(i) && colors[i] != [0, 0, 0] {
-                            grey(colors[i])
-                        } else {
-                            f32::NAN
-                        }
-                    }
-                };
-            });
-        }
-        self.live.build_from_level0(intensity != PredictedIntensity::None, false);
-        let pyramid_ms = ms(t_pyr);
+        // The previous frame's predicted view beside this frame's preprocessing.
+        let pending = self.pending.take();
+        let (prediction, map, camera) = (&mut self.prediction, &self.map, &self.camera);
+        let (predict_ms, prepared) = rayon::join(
+            || {
+                pending.map_or(0.0, |pp| {
+                    let t = Instant::now();
+                    prediction.render(camera, map.surfels(), &pp.t_world_camera, p.min_depth_m, pp.intensity);
+                    ms(t)
+                })
+            },
+            || self.frame_buffers.prepare(camera, input, &p),
+        );
+        // On an error the view is rendered already: it depends on the map and the last pose only, which
+        // stay as they were.
+        let Prepared { valid, has_color, intensity, filter_ms, register_ms, pyramid_ms, vertex_normal_ms } =
+            prepared?;
+        let live = &self.frame_buffers;
 
         // Tracking.
         let t1 = Instant::now();
@@ -408,7 +473,7 @@ impl Fusion {
                 let (t_pred_cur, stats) = track_with(
                     &mut self.track_scratch,
                     &self.camera,
-                    &self.live,
+                    &live.live,
                     &self.prediction.maps,
                     &params,
                     t_pred.inverse() * guess,
@@ -424,10 +489,10 @@ impl Fusion {
         // Fusion.
         let t2 = Instant::now();
         let measurements = Measurements {
-            depth_m: &self.raw_m,
-            normal: &self.live.levels[0].normal,
-            labels: &self.labels,
-            colors: &self.colors,
+            depth_m: &live.raw_m,
+            normal: &live.live.levels[0].normal,
+            labels: &live.labels,
+            colors: &live.colors,
             has_color,
         };
         let pred = PredictedSurfels {
@@ -453,10 +518,8 @@ impl Fusion {
             self.map.remove_unstable(self.frame, p.confidence_threshold, p.unstable_window_frames);
         let cleanup_ms = ms(t_clean);
 
-        // Prediction for the next frame.
-        let t3 = Instant::now();
-        self.prediction.render(&self.camera, self.map.surfels(), &pose, p.min_depth_m, intensity);
-        let predict_ms = ms(t3);
+        // The view for the next frame, rendered when it comes.
+        self.pending = Some(PendingPrediction { t_world_camera: pose, intensity });
 
         self.pose = pose;
         self.last_prior = input.t_world_prior;

@@ -29,6 +29,10 @@ pub struct LevelMaps {
     pub intensity: Vec<f32>,
     /// Intensity gradient (d/du, d/dv) per pixel of this level; NaN: invalid. Filled for the model only.
     pub gradient: Vec<[f32; 2]>,
+    /// Per pixel, with the gradients: 1 when the 2x2 block with this pixel at its top-left has all four
+    /// intensities and gradients valid and some gradient non-zero, i.e. when a bilinear sample inside the
+    /// block can carry image information; 0 otherwise (tracking then skips the sample without reading it).
+    pub informative_block: Vec<u8>,
     scratch: Vec<f32>,
     scratch_w: Vec<f32>,
 }
@@ -43,6 +47,7 @@ impl LevelMaps {
             normal: vec![[0.0; 3]; n],
             intensity: vec![f32::NAN; n],
             gradient: vec![[f32::NAN; 2]; n],
+            informative_block: vec![0; n],
             scratch: vec![f32::NAN; n],
             scratch_w: vec![0.0; n],
         }
@@ -115,6 +120,7 @@ impl MapPyramid {
                 smooth_intensity(level);
                 if gradients {
                     compute_gradients(level);
+                    mark_informative_blocks(level);
                 }
             }
         }
@@ -352,6 +358,32 @@ fn compute_gradients(level: &mut LevelMaps) {
     });
 }
 
+/// Fills [`LevelMaps::informative_block`] from the intensities and gradients.
+fn mark_informative_blocks(level: &mut LevelMaps) {
+    let (w, h) = (level.width, level.height);
+    let LevelMaps { intensity, gradient, informative_block, .. } = level;
+    let (a, g) = (&*intensity, &*gradient);
+    informative_block.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+        row.fill(0);
+        if v + 1 >= h || w < 2 {
+            return;
+        }
+        // Per pixel: valid, and whether its gradient is non-zero; a block needs four valid pixels and one
+        // non-zero gradient.
+        let px = |i: usize| {
+            let ok = a[i].is_finite() & g[i][0].is_finite();
+            (ok, ok & ((g[i][0] != 0.0) | (g[i][1] != 0.0)))
+        };
+        for (u, m) in row[..w - 1].iter_mut().enumerate() {
+            let i = v * w + u;
+            let (p00, p01, p10, p11) = (px(i), px(i + 1), px(i + w), px(i + w + 1));
+            let valid = p00.0 & p01.0 & p10.0 & p11.0;
+            let moving = p00.1 | p01.1 | p10.1 | p11.1;
+            *m = (valid & moving) as u8;
+        }
+    });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -491,6 +523,18 @@ mod tests {
                 l.gradient.iter().map(|g| (g[0].to_bits(), g[1].to_bits())).collect::<Vec<_>>()
             };
             assert_eq!(gbits(&a), gbits(&b), "{w}x{h}");
+            // The informative-block mask, against its definition pixel by pixel.
+            mark_informative_blocks(&mut a);
+            for v in 0..h {
+                for u in 0..w {
+                    let want = u + 1 < w && v + 1 < h && {
+                        let block = [v * w + u, v * w + u + 1, (v + 1) * w + u, (v + 1) * w + u + 1];
+                        block.iter().all(|&i| b.intensity[i].is_finite() && b.gradient[i][0].is_finite())
+                            && block.iter().any(|&i| b.gradient[i] != [0.0, 0.0])
+                    };
+                    assert_eq!(a.informative_block[v * w + u] == 1, want, "{w}x{h} at {u},{v}");
+                }
+            }
         }
     }
 

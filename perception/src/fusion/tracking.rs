@@ -127,8 +127,12 @@ fn bilinear(level: &LevelMaps, x: f32, y: f32) -> Option<(f32, [f32; 2])> {
     if x0 + 1 >= level.width || y0 + 1 >= level.height {
         return None;
     }
-    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
     let i = y0 * level.width + x0;
+    if level.informative_block[i] == 0 {
+        // An invalid neighbour (None below) or four zero gradients (a zero g, skipped by the caller).
+        return None;
+    }
+    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
     let idx = [i, i + 1, i + level.width, i + level.width + 1];
     let wts = [(1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy];
     let (mut s, mut g) = (0.0f32, [0.0f32; 2]);
