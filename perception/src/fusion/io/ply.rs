@@ -5,6 +5,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Point3, Unit, Vector3};
+use rayon::prelude::*;
 
 use crate::cloud::{PointCloud, Viewpoint};
 use crate::fusion::error::FusionError;
@@ -79,11 +80,13 @@ pub fn map_to_cloud(
     origin: Point3<f64>,
 ) -> PointCloud {
     let keep = |s: &&Surfel| s.confidence >= min_confidence && labels.is_none_or(|l| l.contains(&s.label));
-    let sel: Vec<&Surfel> = map.surfels().iter().filter(keep).collect();
+    // In parallel (a map holds 10^5 surfels and the perception loop extracts every frame); rayon's collect
+    // keeps the map's order.
+    let sel: Vec<&Surfel> = map.surfels().par_iter().filter(keep).collect();
     let f = |a: [f32; 3]| Vector3::new(a[0] as f64, a[1] as f64, a[2] as f64);
     PointCloud {
-        points: sel.iter().map(|s| Point3::from(f(s.position))).collect(),
-        normals: Some(sel.iter().map(|s| f(s.normal)).collect()),
+        points: sel.par_iter().map(|s| Point3::from(f(s.position))).collect(),
+        normals: Some(sel.par_iter().map(|s| f(s.normal)).collect()),
         labels: Some(sel.iter().map(|s| s.label).collect()),
         viewpoint: Viewpoint { origin, up: Unit::new_unchecked(Vector3::z()) },
     }
