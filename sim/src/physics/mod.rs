@@ -7,6 +7,7 @@ pub mod bench;
 pub mod convert;
 pub mod decompose;
 pub mod error;
+pub mod grasp;
 pub mod objects;
 pub mod params;
 pub mod plan;

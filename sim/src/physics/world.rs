@@ -1081,6 +1081,31 @@ impl PhysicsWorld {
         self.rapier.colliders.iter().filter(|(_, c)| c.user_data as usize == owner).map(|(h, _)| h).collect()
     }
 
+    /// Signed distance between the colliders of owners `a` and `b` in their current poses (m): the smallest
+    /// gap between any piece of one and any piece of the other, negative by the deepest penetration when they
+    /// overlap. `None` when either owner has no collider or every pair is farther apart than `max_m`.
+    pub fn owner_distance(&self, a: usize, b: usize, max_m: f64) -> Option<f64> {
+        let (ca, cb) = (self.owner_colliders(a), self.owner_colliders(b));
+        let mut best: Option<f64> = None;
+        for ha in &ca {
+            let c1 = &self.rapier.colliders[*ha];
+            for hb in &cb {
+                let c2 = &self.rapier.colliders[*hb];
+                let hit = rapier3d_f64::parry::query::contact(
+                    c1.position(),
+                    c1.shape(),
+                    c2.position(),
+                    c2.shape(),
+                    max_m,
+                );
+                if let Ok(Some(contact)) = hit {
+                    best = Some(best.map_or(contact.dist, |d| d.min(contact.dist)));
+                }
+            }
+        }
+        best
+    }
+
     /// Number of dynamic objects not asleep.
     pub fn awake_objects(&self) -> usize {
         self.objects.iter().filter(|o| !o.is_static && !self.rapier.bodies[o.body].is_sleeping()).count()
