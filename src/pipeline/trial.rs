@@ -18,6 +18,8 @@ use robots::models::{names, system, GRIPPER_MAX_OPENING_M};
 use scenes::objects::{engine, funnel};
 use scenes::{ObjectClass, SceneInstance};
 use serde::{Deserialize, Serialize};
+use sim::physics::grasp::{run_grasp_settle, GraspSettle};
+use sim::physics::setup::{hand_clearance, open_pads_around, HandClearance};
 use sim::physics::{
     ControlPlan, GripperAction, GripperEvent, JointKnot, JointPath, PhysicsParams, PhysicsWorld,
 };
@@ -255,6 +257,14 @@ pub struct FunnelInsertionTrial {
     pub peak_funnel_engine_force_n: f64,
     /// How far the funnel moved in the hand between the grasp and the end (mm).
     pub slip_in_hand_mm: f64,
+    /// What the gripper's closing on the funnel did before the plan started (contact forces, penetration,
+    /// pad opening, the funnel's drop); `None` when nothing was planned (and in records written before it).
+    #[serde(default)]
+    pub grasp: Option<GraspSettle>,
+    /// How far the funnel started from the pads and from the rest of the robot (m); `None` when nothing was
+    /// planned (and in records written before it).
+    #[serde(default)]
+    pub hand_clearance: Option<HandClearance>,
     /// Simulated seconds.
     pub sim_s: f64,
     /// Wall time of planning + physics, s.
@@ -318,9 +328,12 @@ pub const FUNNEL_GRASP_SETTLE_S: f64 = 0.3;
 ///
 /// The funnel is attached at the start (the planner's assumption, in-hand pose of
 /// [`funnel_insertion_params`]): the physics world starts with the cap already removed (not in the world), the arm at the scene's
-/// start configuration, and the funnel between the pads [`FUNNEL_PAD_GAP_M`] clear of its collar; the gripper closes for
-/// [`FUNNEL_GRASP_SETTLE_S`], then the plan (approach above the estimated port, descend 21 mm along its axis,
-/// hold) runs against the true engine.
+/// start configuration, and the funnel between the open pads [`FUNNEL_PAD_GAP_M`] clear of its collar and
+/// clear of the palm and the finger links (checked before the first step, recorded in
+/// [`FunnelInsertionTrial::hand_clearance`]: an overlapping in-hand pose is an error); the gripper closes on
+/// it at the physics parameters' finger speed and grip force for [`FUNNEL_GRASP_SETTLE_S`] (what that did is
+/// [`FunnelInsertionTrial::grasp`]), then the plan (approach above the estimated port, descend 21 mm along
+/// its axis, hold) runs against the true engine.
 pub fn funnel_insertion_trial(
     inst: &SceneInstance,
     t_world_engine_estimate: &Isometry3<f64>,
@@ -367,6 +380,8 @@ pub fn funnel_insertion_trial_with(
         peak_contact_force_n: 0.0,
         peak_funnel_engine_force_n: 0.0,
         slip_in_hand_mm: 0.0,
+        grasp: None,
+        hand_clearance: None,
         sim_s: 0.0,
         wall_s: t0.elapsed().as_secs_f64(),
     };
@@ -406,16 +421,24 @@ pub fn funnel_insertion_trial_with(
     let sys = system();
     let mut spec = sim::physics::setup::world_from_scene(&sys, &truth, &q_start)
         .context("building the physics world")?;
-    for (joint, value) in spec.initial_positions.iter_mut() {
-        if joint == names::JOINT_GRIPPER {
-            // Each finger's travel: pads 0.2 mm outside the collar's flats (the collision collar has
-            // flat faces under the pads, `sim::physics::decompose`), so the grip takes hold within a
-            // few milliseconds; from farther out the funnel falls for as long as the pads travel and sits
-            // millimetres lower in the hand than planned.
-            *value = funnel::FUNNEL_COLLAR_RADIUS_M + FUNNEL_PAD_GAP_M;
-        }
-    }
+    // Pads FUNNEL_PAD_GAP_M outside the collar's flats (the collision collar has flat faces under the
+    // pads, `sim::physics::decompose`), so the grip takes hold within a few milliseconds; from farther out the
+    // funnel falls for as long as the pads travel and sits millimetres lower in the hand than planned.
+    open_pads_around(&mut spec, funnel::FUNNEL_COLLAR_RADIUS_M, FUNNEL_PAD_GAP_M)
+        .context("opening the gripper around the funnel")?;
     let mut world = PhysicsWorld::new(&spec, physics.clone()).context("creating the physics world")?;
+    // The in-hand pose must be one the hand can hold: clear of the palm and the finger links, the pads
+    // outside the collar. A funnel started inside the gripper is thrown out by kilonewton contacts and
+    // pushes the fingers open before the grasp takes.
+    let clearance = hand_clearance(&world, &funnel_obj.name)?;
+    if clearance.other_m < 0.0 || clearance.pad_m < 0.0 {
+        anyhow::bail!(
+            "the funnel's in-hand pose overlaps the gripper: {:.2} mm into {} ({:.2} mm to the pads)",
+            -clearance.other_m * 1e3,
+            clearance.other_link,
+            clearance.pad_m * 1e3
+        );
+    }
     let hold = ControlPlan {
         arm: JointPath {
             joint_names: world.arm_joint_names(),
@@ -431,7 +454,7 @@ pub fn funnel_insertion_trial_with(
         gripper: vec![GripperEvent { time_s: 0.0, action: GripperAction::Close }],
     };
     world.set_plan(hold).context("loading the grasp hold")?;
-    world.run_plan(0.0);
+    let grasp = run_grasp_settle(&mut world, &funnel_obj.name, names::TCP)?;
     let t_tcp_funnel_grasped =
         world.link_pose(names::TCP)?.inverse() * world.object_pose(&funnel_obj.name)?;
     world.reset_pair_stats();
@@ -462,6 +485,8 @@ pub fn funnel_insertion_trial_with(
         peak_contact_force_n: monitor.peak_contact_n,
         peak_funnel_engine_force_n: monitor.peak_object_engine_n,
         slip_in_hand_mm: score.slip_in_hand_m * 1e3,
+        grasp: Some(grasp),
+        hand_clearance: Some(clearance),
         sim_s: world.time_s(),
         wall_s: t0.elapsed().as_secs_f64(),
     })
@@ -477,6 +502,20 @@ mod tests {
 
     /// Largest motion of the funnel in the hand over an oracle insertion (m).
     const MAX_ORACLE_SLIP_M: f64 = 0.0005;
+
+    /// Whether the gripper closed on the funnel without impulse: nothing but the pads touched the funnel or
+    /// the robot, the squeeze stayed below twice the two pads' grip force plus the funnel's weight (the pads
+    /// overshoot the 50 N by 10-25 N as they arrive), nothing penetrated by more than the solver's allowed
+    /// 0.1 mm, the fingers did not open and the funnel moved less than 0.3 mm.
+    fn clean_grasp(g: &GraspSettle) -> bool {
+        let grip = PhysicsParams::default().grip_force_n;
+        let weight = scenes::ObjectKind::Funnel.default_physics().mass_kg * 9.81;
+        g.peak_other_force_n < 1.0
+            && g.peak_pad_force_n < 2.0 * (2.0 * grip) + weight
+            && g.max_penetration_m < 1e-4
+            && g.opening_max_m <= g.opening_start_m + 1e-6
+            && g.shift_in_hand_m < 3e-4
+    }
 
     fn truth(inst: &SceneInstance) -> Isometry3<f64> {
         inst.first_of_class(ObjectClass::Engine).expect("engine").t_world_object
@@ -499,6 +538,8 @@ mod tests {
             let f = funnel_insertion_trial(&inst, &truth(&inst), "ground_truth").expect("trial");
             if !f.success {
                 failures.push(format!("insertion seed {seed}: {:?}", f.failure));
+            } else if let Some(g) = f.grasp.as_ref().filter(|g| !clean_grasp(g)) {
+                failures.push(format!("insertion seed {seed}: the grasp took with an impulse: {g:?}"));
             } else if f.slip_in_hand_mm * 1e-3 >= MAX_ORACLE_SLIP_M {
                 failures.push(format!(
                     "insertion seed {seed}: funnel moved {:.2} mm in the hand",
