@@ -264,3 +264,40 @@ fn bad_frames_give_clear_errors() {
     let bad = FusionParams { icp_weight: -1.0, ..FusionParams::default() };
     assert!(Fusion::new(&SensorSetup::kinect(&rig), bad).unwrap_err().to_string().contains("icp_weight"));
 }
+
+#[test]
+fn a_failed_frame_in_a_sequence_changes_nothing() {
+    // The next frame's predicted view is rendered when that frame comes; a frame that fails (here: no valid
+    // depth, found while the view renders) must leave the map, the pose and the pending view as they were.
+    let rig = half_rig();
+    let scene = SyntheticScene::tabletop(6, 9);
+    let poses = head_sweep(6, Point3::new(0.05, 0.1, 1.45), 0.2);
+    let frames = render(&scene, &rig, &poses, 1.42e-3, 52);
+    let params = FusionParams { mode: TrackingMode::IcpLabel, ..FusionParams::default() };
+    let invalid = DepthImage::new(320, 240);
+    let fuse = |fail_after: Option<usize>| {
+        let mut fusion = Fusion::new(&SensorSetup::kinect(&rig), params.clone()).unwrap();
+        fusion.set_initial_pose(frames[0].truth);
+        for (k, f) in frames.iter().enumerate() {
+            let input = FrameInput {
+                index: k as u64,
+                time_s: k as f64,
+                depth: &f.depth,
+                depth_scale_m: 0.001,
+                rgb: Some(&f.rgb),
+                labels: Some(&f.labels),
+                t_world_prior: None,
+            };
+            fusion.process(&input).unwrap();
+            if fail_after == Some(k) {
+                let bad = FrameInput { depth: &invalid, ..input };
+                assert!(matches!(fusion.process(&bad), Err(FusionError::NoValidDepth { .. })));
+            }
+        }
+        fusion
+    };
+    let (clean, interrupted) = (fuse(None), fuse(Some(2)));
+    assert_eq!(clean.trajectory(), interrupted.trajectory());
+    assert_eq!(clean.map().surfels(), interrupted.map().surfels());
+    assert_eq!(interrupted.frames(), frames.len() as u32);
+}
