@@ -168,6 +168,12 @@ impl KdTree3 {
         (bi != u32::MAX).then(|| (self.ids[bi as usize] as usize, bd))
     }
 
+    /// The coordinates of tree position `at` (the point `order()[at]`).
+    #[inline(always)]
+    pub(crate) fn point(&self, at: usize) -> [f64; 3] {
+        [self.xs[at], self.ys[at], self.zs[at]]
+    }
+
     /// Heap index of the (scan) leaf whose cell holds `q`.
     #[inline]
     fn leaf_of_query(&self, q: &[f64; 3]) -> usize {

@@ -85,6 +85,20 @@ pub struct IcpParams {
     /// Use approximate nearest neighbours (kd-tree descent only) for correspondences; the reported metrics are
     /// still exact. For coarse stages, where a near-nearest point is as good a pull as the nearest.
     pub approximate_nearest: bool,
+    /// Coarse start: approximate nearest neighbours (as `approximate_nearest`) until a pose update moves every
+    /// source point by less than this (metres, a bound from the update's translation and angle), exact ones
+    /// from then on; the stop test compares exact passes only. Far from the solution an approximate neighbour
+    /// pulls as well as the nearest and costs a fraction of an exact search. 0: exact from the first pass.
+    #[serde(default)]
+    pub approximate_until_step_m: f64,
+    /// Anderson acceleration of the iteration with this many previous iterates (0: off): each pose is the
+    /// combination of the last plain ICP iterates that best cancels their residuals, kept only when its truncated
+    /// energy (mean of min(d², gate²) over the source) does not rise, else the plain step is taken (one more
+    /// pass); a stop test that fires right after an extrapolated step is confirmed by a plain one. Point-to-point
+    /// ICP creeps to its minimum in many small aligned steps, which this cuts (the bench's 20k crop: 33 -> 20-25
+    /// iterations) and ends nearer the minimum; point-to-plane needs few steps and gains nothing. 3 works well.
+    #[serde(default)]
+    pub anderson_history: usize,
 }
 
 impl Default for IcpParams {
@@ -102,6 +116,8 @@ impl Default for IcpParams {
             trim_fraction: 0.0,
             robust: RobustKernel::Huber { k_m: 0.005 },
             approximate_nearest: false,
+            approximate_until_step_m: 0.0,
+            anderson_history: 0,
         }
     }
 }

@@ -12,6 +12,11 @@ use rayon::prelude::*;
 /// can exceed the pass itself (SegICP's fine stage, ~2.5k points, ran 2-4x slower split than whole).
 const PAR_MIN: usize = 8192;
 
+/// Source points per parallel work item of a pass: small enough that two threads share a 20k-point pass evenly
+/// (5 items of 4096 split 3:2), large enough that the per-item sums and scheduling are noise. Fixed, so the
+/// summation order, and with it the result, does not depend on the thread count or on work stealing.
+const CHUNK: usize = 1024;
+
 /// Sources of at least this many points are reordered along a Morton curve before ICP (below, the sort costs
 /// more than it saves).
 const MORTON_MIN: usize = 4096;
@@ -120,7 +125,9 @@ pub fn evaluate(
         (n, s)
     };
     let (n, s) = if source.len() >= PAR_MIN {
-        source.par_chunks(PAR_MIN / 2).map(chunk).reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+        // Merged in chunk order: the sum does not depend on the pool's split.
+        let parts: Vec<(usize, f64)> = source.par_chunks(CHUNK).map(chunk).collect();
+        parts.into_iter().fold((0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
     } else {
         chunk(source)
     };
@@ -267,6 +274,7 @@ fn fused_pass(
     c: &Point3<f64>,
     params: &IcpParams,
     hints: &mut [u32],
+    approximate: bool,
 ) -> Sums {
     let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
     let tgt = target.points();
@@ -275,28 +283,26 @@ fn fused_pass(
         let mut acc = Sums::zero();
         for (s, hint) in pts.iter().zip(hints.iter_mut()) {
             let p = t * s;
-            let hit = if params.approximate_nearest {
-                target.nearest_approx_within(&p, max_d2)
-            } else {
-                target.nearest_within_hinted(&p, max_d2, hint)
-            };
-            if let Some((j, d2)) = hit {
+            if approximate {
+                if let Some((j, d2)) = target.nearest_approx_within(&p, max_d2) {
+                    acc.inliers += 1;
+                    acc.sum_d2 += d2;
+                    let n = normals.map_or_else(Vector3::z, |n| n[j]);
+                    acc.push(params, &p, &tgt[j], &n, d2, c);
+                }
+            } else if let Some((q, n, d2)) = target.nearest_point_hinted(&p, max_d2, hint) {
                 acc.inliers += 1;
                 acc.sum_d2 += d2;
-                let n = normals.map_or_else(Vector3::z, |n| n[j]);
-                acc.push(params, &p, &tgt[j], &n, d2, c);
+                acc.push(params, &p, &q, &n.unwrap_or_else(Vector3::z), d2, c);
             }
         }
         acc
     };
     if source.len() >= PAR_MIN {
         // Accumulate in place per chunk (moving the ~0.5 kB sums through a fold per point costs more than the
-        // arithmetic), then merge the chunks.
-        source
-            .par_chunks(PAR_MIN / 2)
-            .zip(hints.par_chunks_mut(PAR_MIN / 2))
-            .map(chunk)
-            .reduce(Sums::zero, Sums::merge)
+        // arithmetic), then merge the chunks in order: the sums do not depend on how the pool split the work.
+        let parts: Vec<Sums> = source.par_chunks(CHUNK).zip(hints.par_chunks_mut(CHUNK)).map(chunk).collect();
+        parts.into_iter().fold(Sums::zero(), Sums::merge)
     } else {
         chunk((source, hints))
     }
@@ -310,9 +316,10 @@ fn trimmed_pass(
     c: &Point3<f64>,
     params: &IcpParams,
     needed: usize,
+    approximate: bool,
 ) -> Sums {
     let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
-    let pairs = correspond(source, target, t, max_d2, params.approximate_nearest);
+    let pairs = correspond(source, target, t, max_d2, approximate);
     let ev = stats(&pairs);
     let mut d2: Vec<f64> = pairs.iter().flatten().map(|&(_, d)| d).collect();
     let mut limit = f64::INFINITY;
@@ -369,6 +376,12 @@ fn icp_in_pool(
     };
     let centroid_source =
         Point3::from(source.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / source.len() as f64);
+    // Coarse passes (approximate correspondences) until a step moves no source point more than
+    // `approximate_until_step_m`; the bound on a point's motion is the step's translation at the centroid plus
+    // its angle times the source's radius about the centroid.
+    let mut coarse = params.approximate_until_step_m > 0.0;
+    let radius =
+        if coarse { source.iter().map(|p| (p - centroid_source).norm()).fold(0.0, f64::max) } else { 0.0 };
     let mut t = *init_t_target_source;
     let mut prev: Option<Evaluation> = None;
     let mut at_pose: Option<Evaluation> = None;
@@ -377,23 +390,60 @@ fn icp_in_pool(
     let needed = if params.method == IcpMethod::PointToPlane { 6 } else { 3 };
     // Last pass's correspondences, one buffer per call (not per iteration).
     let mut hints = vec![u32::MAX; if params.trim_fraction > 0.0 { 0 } else { source.len() }];
+    let mut aa = (params.anderson_history > 0)
+        .then(|| Anderson::new(params.anderson_history, init_t_target_source, &centroid_source));
+    // With Anderson acceleration: the truncated energy (mean of min(d², gate²) over the source) of the last
+    // accepted pass, and the plain ICP iterate to fall back to when an extrapolated pose raises it.
+    let mut accepted_energy = f64::INFINITY;
+    let mut fallback: Option<Isometry3<f64>> = None;
+    // Whether the current pose is an extrapolation (not a plain ICP step).
+    let mut extrapolated = false;
+    let gate2 = params.max_correspondence_m * params.max_correspondence_m;
     while iterations < params.max_iterations {
         // Linearise about the moved source centroid, for conditioning.
         let c = t * centroid_source;
+        let approximate = params.approximate_nearest || coarse;
         let mut sums = if params.trim_fraction > 0.0 {
-            trimmed_pass(source, target, &t, &c, params, needed)
+            trimmed_pass(source, target, &t, &c, params, needed, approximate)
         } else {
-            fused_pass(source, target, &t, &c, params, &mut hints)
+            fused_pass(source, target, &t, &c, params, &mut hints, approximate)
         };
         let ev = sums.evaluation(source.len());
         // Approximate passes do not give exact metrics, so they are never reported.
-        at_pose = (!params.approximate_nearest).then_some(ev);
-        if let Some(pe) = prev {
+        at_pose = (!approximate).then_some(ev);
+        if let Some(aa) = aa.as_mut() {
+            let energy = (sums.sum_d2 + (source.len() - sums.inliers) as f64 * gate2) / source.len() as f64;
+            if energy > accepted_energy {
+                if let Some(f) = fallback.take() {
+                    // The extrapolated pose is worse than the last one: take the plain step instead.
+                    aa.restart_at(&f);
+                    t = f;
+                    extrapolated = false;
+                    at_pose = None;
+                    iterations += 1;
+                    continue;
+                }
+            }
+            accepted_energy = energy;
+        }
+        // The stop test compares passes of the same kind only (never a coarse pass with an exact one), and none
+        // while coarse.
+        if let Some(pe) = prev.filter(|_| !coarse) {
             if (ev.inlier_fraction - pe.inlier_fraction).abs() < params.min_fraction_change
                 && (ev.inlier_rmse_m - pe.inlier_rmse_m).abs() < params.min_rmse_change_m
             {
-                converged = true;
-                break;
+                match aa.as_mut() {
+                    // Little progress from an extrapolated step says nothing about convergence (Anderson can
+                    // stall): go on with a plain step, and stop only if that one changes as little.
+                    Some(aa) if extrapolated => {
+                        aa.restart_at(&t);
+                        extrapolated = false;
+                    }
+                    _ => {
+                        converged = true;
+                        break;
+                    }
+                }
             }
         }
         prev = Some(ev);
@@ -407,8 +457,16 @@ fn icp_in_pool(
         };
         let Some((inc, rot, trans)) = step else { break };
         t = inc * t;
+        if let Some(aa) = aa.as_mut() {
+            fallback = Some(t);
+            (t, extrapolated) = aa.next(&t);
+        }
         at_pose = None;
         iterations += 1;
+        if coarse && trans + rot * radius < params.approximate_until_step_m {
+            coarse = false;
+            prev = None;
+        }
         if rot < params.min_step_rad && trans < params.min_step_m {
             converged = true;
             break;
@@ -427,6 +485,85 @@ fn icp_in_pool(
         iterations,
         converged,
     })
+}
+
+/// Anderson acceleration (type II) of the ICP iteration seen as a fixed-point map G from one pose to the next
+/// (Walker & Ni 2011; for ICP: Pavlov et al. 2018, Zhang et al. 2021). Poses are 6-vectors relative to the initial
+/// pose `t0`: the rotation vector of `t * t0⁻¹` and the displacement of the source centroid `c0` (target frame,
+/// metres), so rotations stay far from the log map's cut at π. The next pose is the combination of the last
+/// `m + 1` iterates G(u_k) whose residuals G(u_k) - u_k combine to the least-squares smallest one.
+struct Anderson {
+    m: usize,
+    t0: Isometry3<f64>,
+    c0: Point3<f64>,
+    /// The last iterates: (G(u_k), G(u_k) - u_k), oldest first.
+    hist: Vec<(Vector6<f64>, Vector6<f64>)>,
+    /// The current pose u_k.
+    u: Vector6<f64>,
+}
+
+impl Anderson {
+    fn new(m: usize, t0: &Isometry3<f64>, centroid_source: &Point3<f64>) -> Self {
+        Self { m, t0: *t0, c0: t0 * centroid_source, hist: Vec::new(), u: Vector6::zeros() }
+    }
+
+    /// Forgets the history and continues from pose `t` (after a rejected extrapolation).
+    fn restart_at(&mut self, t: &Isometry3<f64>) {
+        self.hist.clear();
+        self.u = self.param(t);
+    }
+
+    /// `t` as a 6-vector.
+    fn param(&self, t: &Isometry3<f64>) -> Vector6<f64> {
+        let d = t * self.t0.inverse();
+        let w = d.rotation.scaled_axis();
+        let v = d * self.c0 - self.c0;
+        Vector6::new(w.x, w.y, w.z, v.x, v.y, v.z)
+    }
+
+    /// The pose of 6-vector `u`.
+    fn pose(&self, u: &Vector6<f64>) -> Isometry3<f64> {
+        let r = UnitQuaternion::from_scaled_axis(Vector3::new(u[0], u[1], u[2]));
+        let v = Vector3::new(u[3], u[4], u[5]);
+        Translation3::from(self.c0.coords + v) * r * Translation3::from(-self.c0.coords) * self.t0
+    }
+
+    /// The next pose from the plain ICP iterate `g` (= G(current)), and whether it is an extrapolation (else `g`
+    /// itself: no history yet, or a degenerate one).
+    fn next(&mut self, g: &Isometry3<f64>) -> (Isometry3<f64>, bool) {
+        let gv = self.param(g);
+        let f = gv - self.u;
+        if self.hist.len() > self.m {
+            self.hist.remove(0);
+        }
+        self.hist.push((gv, f));
+        let k = self.hist.len();
+        let mut next = gv;
+        let mut extrapolated = false;
+        if k >= 2 {
+            let cols = k - 1;
+            let mut df = nalgebra::DMatrix::<f64>::zeros(6, cols);
+            let mut dg = nalgebra::DMatrix::<f64>::zeros(6, cols);
+            for j in 0..cols {
+                df.set_column(j, &(self.hist[j + 1].1 - self.hist[j].1));
+                dg.set_column(j, &(self.hist[j + 1].0 - self.hist[j].0));
+            }
+            let svd = df.svd(true, true);
+            if let Ok(theta) = svd.solve(&nalgebra::DVector::from_column_slice(f.as_slice()), 1e-12) {
+                let step = &dg * theta;
+                if step.iter().all(|x| x.is_finite()) {
+                    next = gv - Vector6::from_column_slice(step.as_slice());
+                    extrapolated = true;
+                }
+            }
+        }
+        self.u = next;
+        if extrapolated {
+            (self.pose(&next), true)
+        } else {
+            (*g, false)
+        }
+    }
 }
 
 /// Solves H x = -g, dropping directions the data do not constrain (e.g. rotation about a symmetry axis).
@@ -566,6 +703,86 @@ mod tests {
         let r = icp(&src, &tgt, &Isometry3::identity(), &params).unwrap();
         let (mm, deg) = err(&r.t_target_source, &truth);
         assert!(mm < 2.0 && deg < 0.5, "error {mm:.3} mm {deg:.3} deg after {} iterations", r.iterations);
+    }
+
+    #[test]
+    fn a_coarse_start_ends_at_the_exact_runs_pose() {
+        let (src, tgt, truth) = setup(0.001);
+        for method in [IcpMethod::PointToPlane, IcpMethod::PointToPoint] {
+            let exact = IcpParams {
+                method,
+                max_correspondence_m: 0.03,
+                max_iterations: 100,
+                robust: RobustKernel::None,
+                ..Default::default()
+            };
+            let coarse = IcpParams { approximate_until_step_m: 0.002, ..exact };
+            let a = icp(&src, &tgt, &Isometry3::identity(), &exact).unwrap();
+            let b = icp(&src, &tgt, &Isometry3::identity(), &coarse).unwrap();
+            assert!(b.converged);
+            let (mm, deg) = err(&a.t_target_source, &b.t_target_source);
+            // Point-to-point creeps to its minimum, so where the stop test fires moves by hundredths of a degree.
+            let (max_mm, max_deg) =
+                if method == IcpMethod::PointToPlane { (0.01, 0.005) } else { (0.1, 0.05) };
+            assert!(mm < max_mm && deg < max_deg, "{method:?}: {mm:.4} mm {deg:.4} deg apart");
+            let (mm, deg) = err(&b.t_target_source, &truth);
+            assert!(mm < 2.0 && deg < 0.5, "{method:?}: error {mm:.3} mm {deg:.3} deg");
+            // The metrics are exact ones, at the returned pose (up to summation order: ICP visits the points in
+            // Morton order).
+            let ev = evaluate(&src, &tgt, &b.t_target_source, 0.03);
+            assert_eq!(ev.inliers, b.inliers);
+            assert!((ev.inlier_rmse_m - b.inlier_rmse_m).abs() < 1e-12 * b.inlier_rmse_m);
+        }
+    }
+
+    #[test]
+    fn anderson_acceleration_converges_point_to_point_in_fewer_iterations() {
+        let (src, tgt, truth) = setup(0.0005);
+        let plain = IcpParams {
+            method: IcpMethod::PointToPoint,
+            max_correspondence_m: 0.03,
+            max_iterations: 100,
+            robust: RobustKernel::None,
+            ..Default::default()
+        };
+        let a = icp(&src, &tgt, &Isometry3::identity(), &plain).unwrap();
+        let b = icp(&src, &tgt, &Isometry3::identity(), &IcpParams { anderson_history: 3, ..plain }).unwrap();
+        assert!(b.converged);
+        assert!(b.iterations < a.iterations, "{} vs {} iterations", b.iterations, a.iterations);
+        let (mm_a, deg_a) = err(&a.t_target_source, &truth);
+        let (mm_b, deg_b) = err(&b.t_target_source, &truth);
+        assert!(mm_b < 2.0 && deg_b < 0.5, "error {mm_b:.3} mm {deg_b:.3} deg");
+        // At least as close to the minimum: no higher RMSE than the plain run's at its stop.
+        assert!(
+            b.inlier_rmse_m <= a.inlier_rmse_m * (1.0 + 1e-9),
+            "{} vs {}",
+            b.inlier_rmse_m,
+            a.inlier_rmse_m
+        );
+        // And here nearer the truth too.
+        assert!(mm_b <= mm_a && deg_b <= deg_a, "{mm_b} mm {deg_b} deg vs {mm_a} mm {deg_a} deg");
+    }
+
+    #[test]
+    fn results_do_not_depend_on_the_thread_count() {
+        let mesh = PreparedMesh::new("part", &part_mesh()).unwrap();
+        let (mp, mn) = sample_surface(&mesh, 10000, 1);
+        let target = IcpTarget::new(mp, Some(mn)).unwrap();
+        // Above PAR_MIN, so the passes run split.
+        let (sp, _) = sample_surface(&mesh, 3 * PAR_MIN, 2);
+        let t = Isometry3::new(Vector3::new(0.01, -0.006, 0.004), Vector3::new(0.03, -0.04, 0.05));
+        let source: Vec<Point3<f64>> = sp.iter().map(|p| t * p).collect();
+        for method in [IcpMethod::PointToPlane, IcpMethod::PointToPoint] {
+            let p = IcpParams { method, max_correspondence_m: 0.03, ..Default::default() };
+            let run = |threads| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                pool.install(|| icp(&source, &target, &Isometry3::identity(), &p).unwrap())
+            };
+            let one = run(1);
+            for threads in [2, 3] {
+                assert_eq!(run(threads), one, "{method:?} on {threads} threads");
+            }
+        }
     }
 
     #[test]

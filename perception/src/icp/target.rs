@@ -9,6 +9,9 @@ use nalgebra::{Point3, Vector3};
 pub struct IcpTarget {
     points: Vec<Point3<f64>>,
     normals: Option<Vec<Vector3<f64>>>,
+    /// The normals in the tree's order (position `i` holds the normal of the tree's `i`-th point), so that a pass
+    /// reads the normal of a correspondence next to the coordinates its search just scanned.
+    tree_normals: Option<Vec<Vector3<f64>>>,
     tree: KdTree3,
 }
 
@@ -47,7 +50,8 @@ impl IcpTarget {
             });
         }
         let tree = KdTree3::new(&arrays);
-        Ok(Self { points, normals, tree })
+        let tree_normals = normals.as_ref().map(|n| tree.order().iter().map(|&i| n[i as usize]).collect());
+        Ok(Self { points, normals, tree_normals, tree })
     }
 
     /// Target points.
@@ -96,6 +100,22 @@ impl IcpTarget {
         hint: &mut u32,
     ) -> Option<(usize, f64)> {
         self.tree.nearest_hinted(&[p.x, p.y, p.z], max_d2, hint)
+    }
+
+    /// [`IcpTarget::nearest_within_hinted`] answering with the point itself: its coordinates, its normal (when the
+    /// target has normals) and the squared distance (m²). The same point as the index the other call returns.
+    #[inline]
+    pub(crate) fn nearest_point_hinted(
+        &self,
+        p: &Point3<f64>,
+        max_d2: f64,
+        hint: &mut u32,
+    ) -> Option<(Point3<f64>, Option<Vector3<f64>>, f64)> {
+        let (_, d2) = self.tree.nearest_hinted(&[p.x, p.y, p.z], max_d2, hint)?;
+        // The search leaves the answer's tree position in the hint.
+        let at = *hint as usize;
+        let [x, y, z] = self.tree.point(at);
+        Some((Point3::new(x, y, z), self.tree_normals.as_ref().map(|n| n[at]), d2))
     }
 
     /// Approximate nearest target point (kd-tree descent to one leaf, no backtracking): index and squared

@@ -421,6 +421,8 @@ pub fn peer_icp_params(method: IcpMethod) -> IcpParams {
         trim_fraction: 0.0,
         robust: RobustKernel::None,
         approximate_nearest: false,
+        approximate_until_step_m: 0.0,
+        anderson_history: 0,
     }
 }
 
@@ -428,6 +430,13 @@ pub fn peer_icp_params(method: IcpMethod) -> IcpParams {
 /// kd-tree is built inside the call; so are the target's normals when point-to-plane needs them and the case
 /// has none (Open3D's time for those is its `estimate_normals` plus its ICP). Returns (milliseconds, result).
 pub fn register_case(case: &IcpCase, method: IcpMethod) -> Result<(f64, IcpResult), IcpError> {
+    register_case_with(case, &peer_icp_params(method))
+}
+
+/// [`register_case`] with other ICP parameters (e.g. the peer protocol's plus a coarse start or Anderson
+/// acceleration), timed the same way.
+pub fn register_case_with(case: &IcpCase, params: &IcpParams) -> Result<(f64, IcpResult), IcpError> {
+    let method = params.method;
     let t0 = Instant::now();
     let normals = if !case.target_normals.is_empty() {
         case.target_normals.clone()
@@ -443,7 +452,7 @@ pub fn register_case(case: &IcpCase, method: IcpMethod) -> Result<(f64, IcpResul
     };
     let normals = (!normals.is_empty()).then_some(normals);
     let target = IcpTarget::new(case.target_points.clone(), normals)?;
-    let r = icp(&case.source, &target, &case.init, &peer_icp_params(method))?;
+    let r = icp(&case.source, &target, &case.init, params)?;
     Ok((t0.elapsed().as_secs_f64() * 1e3, r))
 }
 
