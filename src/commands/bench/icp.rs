@@ -18,10 +18,10 @@ use clap::Args;
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use perception::candidates::CandidateParams;
 use perception::cloud::{crop_label, DepthParams, DepthProjector};
-use perception::icp::IcpMethod;
+use perception::icp::{IcpMethod, IcpParams};
 use perception::registration::bench::{
-    case_error, case_selected, export_case, median_timings, register_case, run_icp_bench, IcpBenchCases,
-    IcpBenchParams, IcpBenchTable, ICP_CASES,
+    case_error, case_selected, export_case, median_timings, peer_icp_params, register_case_with,
+    run_icp_bench, IcpBenchCases, IcpBenchParams, IcpBenchTable, ICP_CASES,
 };
 use perception::registration::{pose_error, ObjectModel, PoseEstimate, SegIcp, StageTimings};
 use scenes::{ObjectKind, Scene};
@@ -70,9 +70,28 @@ pub struct IcpBenchArgs {
     /// `--cases "crop,150k scene"`); default: every case. The single-frame estimate rows always run.
     #[arg(long, value_delimiter = ',')]
     pub cases: Option<Vec<String>>,
+    /// Side-by-side only: our ICP starts with approximate correspondences until a step moves the source by less
+    /// than this (mm; `IcpParams::approximate_until_step_m`). 0 (default): the peer protocol exactly, exact
+    /// correspondences in every pass, as Open3D.
+    #[arg(long, default_value_t = 0.0)]
+    pub coarse_step_mm: f64,
+    /// Side-by-side only: Anderson acceleration with this history for our point-to-point rows
+    /// (`IcpParams::anderson_history`; point-to-plane rows never use it). 0 (default): off.
+    #[arg(long, default_value_t = 0)]
+    pub anderson: usize,
     /// Print one JSON object instead of the tables.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Our ICP parameters in the side-by-side: the peer protocol's, plus the coarse start and (point-to-point only)
+/// Anderson acceleration asked for.
+fn side_by_side_params(args: &IcpBenchArgs, method: IcpMethod) -> IcpParams {
+    IcpParams {
+        approximate_until_step_m: args.coarse_step_mm * 1e-3,
+        anderson_history: if method == IcpMethod::PointToPoint { args.anderson } else { 0 },
+        ..peer_icp_params(method)
+    }
 }
 
 /// SegICP over a rendered head sweep.
@@ -339,12 +358,12 @@ fn side_by_side(
         let mut theirs: Vec<Vec<f64>> = vec![vec![]; methods.len()];
         let mut last_ours = vec![None; methods.len()];
         let mut last_theirs = vec![None; methods.len()];
-        register_case(case, methods[0].0)?; // warm-up
+        register_case_with(case, &side_by_side_params(args, methods[0].0))?; // warm-up
         for _ in 0..args.rounds.max(1) {
             for (k, &(method, _)) in methods.iter().enumerate() {
                 let mut t = vec![];
                 for _ in 0..args.repeat.max(1) {
-                    let (ms, r) = register_case(case, method)?;
+                    let (ms, r) = register_case_with(case, &side_by_side_params(args, method))?;
                     t.push(ms);
                     last_ours[k] = Some(r);
                 }
@@ -500,6 +519,13 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
             args.rounds,
             args.repeat
         );
+        if args.coarse_step_mm > 0.0 || args.anderson > 0 {
+            println!(
+                "(ours: peer protocol plus a coarse start until steps < {} mm, Anderson acceleration with history {} \
+                 on point-to-point; Open3D: its defaults)",
+                args.coarse_step_mm, args.anderson
+            );
+        }
         println!(
             "| case | method | source | target | ours ms | Open3D ms | Open3D/ours | ours err deg / mm | Open3D err deg / mm \
              | ours iters |"
