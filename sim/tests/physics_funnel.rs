@@ -183,3 +183,23 @@ fn a_funnel_started_inside_the_palm_is_caught_by_the_grasp_check() {
     let err = clean_grasp(&r.settle).unwrap_err();
     assert!(r.settle.peak_other_force_n > 100.0, "{err}");
 }
+
+#[test]
+fn the_trials_hold_angles_start_clear_of_the_gripper() {
+    // The insertion trials hold the funnel at 80° and fall back to 75° (`dsr` trial.rs); both in-hand poses
+    // must leave the bowl clear of the palm and the finger links with the pads open around the collar (the
+    // bowl's edge is 5.6 mm from gripper_base at 80°, 1.0 mm at 75°).
+    let system = robots::models::system();
+    for deg in [75.0f64, 80.0] {
+        let t_tcp_funnel = planning::tasks::t_tcp_funnel(deg.to_radians());
+        let t_world_tcp = fk_tcp(&system, &Q_READY);
+        let objects = vec![object_of_kind("funnel", &ObjectKind::Funnel, t_world_tcp * t_tcp_funnel)];
+        let mut spec = system_world(&system, Isometry3::identity(), HEAD, &Q_READY, objects).unwrap();
+        open_pads_around(&mut spec, funnel::FUNNEL_COLLAR_RADIUS_M, PAD_GAP_M).unwrap();
+        let w = PhysicsWorld::new(&spec, PhysicsParams::default()).unwrap();
+        let c = hand_clearance(&w, "funnel").unwrap();
+        eprintln!("{deg}°: {c:?}");
+        assert!((c.pad_m - PAD_GAP_M).abs() < 1e-6, "{deg}°: {c:?}");
+        assert!(c.other_m > 0.0005, "{deg}°: {c:?}");
+    }
+}

@@ -129,8 +129,10 @@ impl Default for PhysicsParams {
             gravity_z: -9.81,
             // 2 substeps x 8 sweeps (was 4 x 4): the same 16 sweeps a step with half the mass-matrix
             // rebuilds. The physics tests and the true-pose trials hold, and near the success boundary (3-3.5 mm
-            // offset insertions, 3-5 mm offset grasps, 40 trials) one outcome of 40 differs. 1 x 16 does not:
-            // the 4 mm offset funnel gets past the rim.
+            // offset insertions, 3-5 mm offset grasps, 40 trials) one outcome of 40 differs. 1 x 16 let the 4 mm
+            // offset funnel past the rim while the funnel test started the funnel inside the gripper base; with
+            // the funnel started clear of the hand (4b91d0b) it hits the rim at 1 x 16 too (the 40 boundary
+            // trials not rerun).
             solver_iterations: 2,
             pgs_iterations: 8,
             coulomb_friction: true,
