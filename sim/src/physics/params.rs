@@ -127,14 +127,21 @@ impl Default for PhysicsParams {
         Self {
             dt: 1e-3,
             gravity_z: -9.81,
-            // 2 substeps x 8 sweeps (was 4 x 4): the same 16 sweeps a step with half the mass-matrix
-            // rebuilds. The physics tests and the true-pose trials hold, and near the success boundary (3-3.5 mm
-            // offset insertions, 3-5 mm offset grasps, 40 trials) one outcome of 40 differs. 1 x 16 let the 4 mm
-            // offset funnel past the rim while the funnel test started the funnel inside the gripper base; with
-            // the funnel started clear of the hand (4b91d0b) it hits the rim at 1 x 16 too (the 40 boundary
-            // trials not rerun).
-            solver_iterations: 2,
-            pgs_iterations: 8,
+            // 1 substep x 16 sweeps (was 2 x 8, before that 4 x 4): the same 16 PGS sweeps a step with one
+            // mass-matrix rebuild and factorisation instead of two. `dsr bench physics` (full scene), the
+            // configs alternated over 5 rounds of 3 runs: 1 x 16 takes 0.52x the step of 2 x 8 (0.45-0.78);
+            // 1 x 12 (0.58x) and 1 x 8 (0.54x) are no faster within the noise, since sweeps are cheap next to
+            // the rebuilds. With the funnel started clear of the hand (4b91d0b) every physics test passes at
+            // 1 x 16, 1 x 12 and 1 x 8 (flange < 1 mm, settle, cap grasp / 6 mm miss and slip, insertion at
+            // the true pose and 2.5 mm / rim at 4 mm, determinism), and the oracle trials (`dsr trial --task
+            // both -n 20 --seed 1`) have the same outcomes as at 2 x 8: 20/20 grasps, 20/20 insertions, funnel
+            // motion in the hand <= 0.48 mm (0.39 at 2 x 8). Near the success boundary outcomes differ (3 and
+            // 3.5 mm offset insertions, seeds 1-6: 4/6 and 0/6 here, 2/6 and 1/6 at 2 x 8; 4 mm offset grasps
+            // 0/6 at both); the 1 x 16 that "let the 4 mm funnel past the rim" came from the old start inside
+            // the gripper base. 1 x 8 passes the physics tests but not the oracle trials (3/20 insertions:
+            // the funnel slides out of the hand while carried).
+            solver_iterations: 1,
+            pgs_iterations: 16,
             coulomb_friction: true,
             contact_recycling: false,
             allowed_penetration_m: 1e-4,
