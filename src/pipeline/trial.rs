@@ -251,7 +251,10 @@ pub struct FunnelInsertionTrial {
     pub engine_shift_mm: f64,
     /// Engine rotation over the trial (deg).
     pub engine_rotation_deg: f64,
-    /// Largest contact force on the robot or the funnel, grip contacts excluded (N).
+    /// Largest contact force on the robot or the funnel, grip contacts excluded (N), from the plan's start
+    /// (after the grasp) to the end: the funnel on the rim or the bore wall, the robot touching anything.
+    /// 0 when nothing but the pads touches them: a clean insertion, as from the true pose, clears the bore
+    /// (tip 8 mm outer radius, bore 11.5 mm) and records 0.
     pub peak_contact_force_n: f64,
     /// Largest funnel–engine contact force (N).
     pub peak_funnel_engine_force_n: f64,
@@ -554,6 +557,31 @@ mod tests {
     fn oracle_trials_succeed_on_a_few_random_placements() {
         let failures = ceiling(2, 3);
         assert!(failures.is_empty(), "{failures:#?}");
+    }
+
+    /// The record's peak contact force is the funnel's contact with the port when it touches: planned 4 mm off
+    /// in world x (more than the 3.5 mm tip-to-bore clearance), the tip lands on the rim and the record holds
+    /// that force (tens of newtons), not 0. An oracle insertion records 0 N because nothing but the pads
+    /// touches the funnel or the robot (the tip clears the bore by over 3 mm).
+    #[test]
+    fn an_insertion_on_the_rim_records_the_rim_force_as_its_peak() {
+        let scene = scenes::Scene::resolve("oil_change").expect("builtin scene");
+        let inst = random_placement_instance(&scene, 1).expect("placement");
+        let t_est = offset_pose(&truth(&inst), &Vector3::new(0.004, 0.0, 0.0), 0.0);
+        let f = funnel_insertion_trial(&inst, &t_est, "offset").expect("trial");
+        assert!(f.planned && !f.success, "{f:?}");
+        assert_eq!(f.failure.as_deref(), Some("rim_collision"), "{f:?}");
+        assert!(
+            f.peak_funnel_engine_force_n > 5.0,
+            "funnel-engine peak {:.2} N",
+            f.peak_funnel_engine_force_n
+        );
+        assert!(
+            f.peak_contact_force_n >= f.peak_funnel_engine_force_n,
+            "peak {:.2} N below the funnel-engine {:.2} N",
+            f.peak_contact_force_n,
+            f.peak_funnel_engine_force_n
+        );
     }
 
     #[test]
