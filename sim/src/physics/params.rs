@@ -138,8 +138,9 @@ impl Default for PhysicsParams {
             // motion in the hand <= 0.48 mm (0.39 at 2 x 8). Near the success boundary outcomes differ (3 and
             // 3.5 mm offset insertions, seeds 1-6: 4/6 and 0/6 here, 2/6 and 1/6 at 2 x 8; 4 mm offset grasps
             // 0/6 at both); the 1 x 16 that "let the 4 mm funnel past the rim" came from the old start inside
-            // the gripper base. 1 x 8 passes the physics tests but not the oracle trials (3/20 insertions:
-            // the funnel slides out of the hand while carried).
+            // the gripper base. Seeds 21-40 (insert only): 20/20 at both. 1 x 12 and 1 x 8 pass the physics
+            // tests but not the oracle trials (0/20 and 3/20 insertions: the funnel slides out of the hand
+            // while carried), so do not lower the sweeps at one substep without rerunning the trials.
             solver_iterations: 1,
             pgs_iterations: 16,
             coulomb_friction: true,
