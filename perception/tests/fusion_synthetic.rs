@@ -267,8 +267,8 @@ fn bad_frames_give_clear_errors() {
 
 #[test]
 fn a_failed_frame_in_a_sequence_changes_nothing() {
-    // The next frame's predicted view is rendered when that frame comes; a frame that fails (here: no valid
-    // depth, found while the view renders) must leave the map, the pose and the pending view as they were.
+    // A frame that fails (here: no valid depth, found after the frame's buffers were partly rewritten) must
+    // leave the map, the pose and the predicted view as they were.
     let rig = half_rig();
     let scene = SyntheticScene::tabletop(6, 9);
     let poses = head_sweep(6, Point3::new(0.05, 0.1, 1.45), 0.2);

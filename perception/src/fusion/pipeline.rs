@@ -82,8 +82,7 @@ pub struct StageTimes {
     pub fuse_update_ms: f64,
     /// Clean-up: removal of unstable surfels, merging of duplicates.
     pub cleanup_ms: f64,
-    /// Predicted view (surfel splatting and its pyramid) of the previous frame, which this frame tracks
-    /// against: rendered at the start of this frame, beside (overlapping) `filter_ms` to `pyramid_ms`.
+    /// Predicted view (surfel splatting and its pyramid) for the next frame.
     pub predict_ms: f64,
     /// Of `predict_ms`: the pyramid of the predicted view (the rest is splatting).
     pub predict_pyramid_ms: f64,
@@ -145,13 +144,6 @@ struct Prepared {
     vertex_normal_ms: f64,
 }
 
-/// A predicted view still to be rendered: the pose and what its intensity map holds.
-#[derive(Clone, Copy, Debug)]
-struct PendingPrediction {
-    t_world_camera: Isometry3<f64>,
-    intensity: PredictedIntensity,
-}
-
 /// The dense semantic mapper: feed it frames in order with [`Fusion::process`].
 #[derive(Debug)]
 pub struct Fusion {
@@ -160,10 +152,6 @@ pub struct Fusion {
     frame_buffers: LiveFrame,
     status: Vec<u8>,
     prediction: Prediction,
-    /// The view of the map at the last frame's pose, which the next frame tracks against: rendered at the
-    /// start of the next [`Fusion::process`], beside that frame's preprocessing (they share no data, and
-    /// together they keep both cores busy where each alone has serial stretches).
-    pending: Option<PendingPrediction>,
     track_scratch: TrackScratch,
     map: SurfelMap,
     frame: u32,
@@ -322,7 +310,6 @@ impl Fusion {
                 live: MapPyramid::new(&camera),
             },
             prediction: Prediction::new(&camera),
-            pending: None,
             track_scratch: TrackScratch::default(),
             params,
             status: vec![0; n],
@@ -425,23 +412,8 @@ impl Fusion {
             });
         }
 
-        // The previous frame's predicted view beside this frame's preprocessing.
-        let pending = self.pending.take();
-        let (prediction, map, camera) = (&mut self.prediction, &self.map, &self.camera);
-        let (predict_ms, prepared) = rayon::join(
-            || {
-                pending.map_or(0.0, |pp| {
-                    let t = Instant::now();
-                    prediction.render(camera, map.surfels(), &pp.t_world_camera, p.min_depth_m, pp.intensity);
-                    ms(t)
-                })
-            },
-            || self.frame_buffers.prepare(camera, input, &p),
-        );
-        // On an error the view is rendered already: it depends on the map and the last pose only, which
-        // stay as they were.
         let Prepared { valid, has_color, intensity, filter_ms, register_ms, pyramid_ms, vertex_normal_ms } =
-            prepared?;
+            self.frame_buffers.prepare(&self.camera, input, &p)?;
         let live = &self.frame_buffers;
 
         // Tracking.
@@ -518,8 +490,11 @@ impl Fusion {
             self.map.remove_unstable(self.frame, p.confidence_threshold, p.unstable_window_frames);
         let cleanup_ms = ms(t_clean);
 
-        // The view for the next frame, rendered when it comes.
-        self.pending = Some(PendingPrediction { t_world_camera: pose, intensity });
+        // Prediction for the next frame. (Rendering it at the start of the next frame beside that frame's
+        // preprocessing, which shares no data with it, measured no faster: both are parallel already.)
+        let t3 = Instant::now();
+        self.prediction.render(&self.camera, self.map.surfels(), &pose, p.min_depth_m, intensity);
+        let predict_ms = ms(t3);
 
         self.pose = pose;
         self.last_prior = input.t_world_prior;
