@@ -140,6 +140,15 @@ pub struct PipelineBench {
     pub dsr_loop_hz: f64,
     /// The same loop without segmentation (labels given), Hz: what the rest of the loop allows.
     pub dsr_loop_without_segmentation_hz: f64,
+    /// Median wall time of one iteration of the pipelined SegICP-DSR loop, ms: the next frame's segmentation
+    /// running beside this frame's fuse + map extraction + crop + register (as a segmentation node and a
+    /// mapping node would on the robot), on the same frames from a fresh map. Its rate is the loop's
+    /// throughput; `dsr_loop_ms` stays each frame's latency from image to estimate.
+    pub dsr_pipelined_ms: f64,
+    /// 1000 / `dsr_pipelined_ms`.
+    pub dsr_pipelined_hz: f64,
+    /// Whether the pipelined run gave every frame the same estimates as the sequential one, bit for bit.
+    pub pipelined_same_estimates: bool,
     /// Median wall time of single-frame SegICP per frame (crop + register, all tracked objects, warm-started
     /// from the previous frame), ms.
     pub segicp_loop_ms: f64,
@@ -179,6 +188,64 @@ fn split(estimates: &[ObjectEstimate]) -> (f64, f64) {
     (crop, icp)
 }
 
+/// The SegICP-DSR loop pipelined over `frames` from a fresh map: each iteration segments the next frame
+/// beside fusing and registering this one (two independent tasks on the same rayon pool, so each fills the
+/// other's serial stretches and the idle core of a one-object registration). Returns each iteration's
+/// wall time (the first, a warm-up, left out) and every frame's SegICP-DSR estimates.
+#[allow(clippy::type_complexity)]
+fn pipelined_loop(
+    frames: &[robots::sensor::Frame],
+    cnn: &mut Cnn,
+    perceiver: &Perceiver,
+    fusion_params: &perception::fusion::FusionParams,
+    tracked: &[u8],
+) -> anyhow::Result<(Vec<f64>, Vec<Vec<Option<Isometry3<f64>>>>)> {
+    let Some(first) = frames.first() else { return Ok((vec![], vec![])) };
+    let mut fusion = Fusion::new(&SensorSetup::kinect(&perceiver.rig), fusion_params.clone())?;
+    let mut previous: Vec<Option<Isometry3<f64>>> = vec![None; perceiver.models.len()];
+    let mut labels = cnn.segment_rgb(&first.rgb).context("segmenting frame 0")?;
+    let (mut times, mut estimates) = (Vec::new(), Vec::new());
+    for (i, frame) in frames.iter().enumerate() {
+        let t0 = Instant::now();
+        // One rayon pool for both (measured: a separate one-thread pool for the CNN, sharing the cores with
+        // the loop's pool through the OS scheduler, was slower than the sequential loop).
+        let (next, done) = rayon::join(
+            || frames.get(i + 1).map(|f| cnn.segment_rgb(&f.rgb)),
+            || -> anyhow::Result<()> {
+                let t_world_ir_prior = perceiver.t_world_ir(&frame.joints)?;
+                if i == 0 {
+                    fusion.set_initial_pose(t_world_ir_prior);
+                }
+                let report = fusion.process(&FrameInput {
+                    index: frame.index,
+                    time_s: frame.time_s,
+                    depth: &frame.depth_mm,
+                    depth_scale_m: 0.001,
+                    rgb: Some(&frame.rgb),
+                    labels: Some(&labels),
+                    t_world_prior: Some(t_world_ir_prior),
+                })?;
+                let origin = report.t_world_camera * nalgebra::Point3::origin();
+                let map_cloud =
+                    map_to_cloud(fusion.map(), REGISTRATION_MIN_CONFIDENCE, Some(tracked), origin);
+                for (k, e) in perceiver.fused(&map_cloud, &previous).iter().enumerate() {
+                    previous[k] = e.t_world_object.as_ref().ok().copied();
+                }
+                Ok(())
+            },
+        );
+        done.with_context(|| format!("pipelined loop, frame {i}"))?;
+        if i > 0 {
+            times.push(ms_since(t0));
+        }
+        estimates.push(previous.clone());
+        if let Some(next) = next {
+            labels = next.with_context(|| format!("segmenting frame {}", i + 1))?;
+        }
+    }
+    Ok((times, estimates))
+}
+
 /// Runs the benchmark.
 pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
     anyhow::ensure!(args.frames >= 2, "--frames must be at least 2 (the first is a warm-up)");
@@ -209,6 +276,8 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
     let mut t: Vec<Vec<f64>> = vec![vec![]; names.len()];
     let (mut dsr_loop, mut dsr_no_seg, mut segicp_loop) = (vec![], vec![], vec![]);
     let tracked = perceiver.tracked_labels();
+    let mut frames = Vec::with_capacity(args.frames);
+    let mut sequential_estimates = Vec::with_capacity(args.frames);
     for i in 0..args.frames {
         let (pan, tilt) = head[i % head.len()];
         let t0 = Instant::now();
@@ -254,6 +323,8 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         for (k, e) in fused.iter().enumerate() {
             previous_dsr[k] = e.t_world_object.as_ref().ok().copied();
         }
+        sequential_estimates.push(previous_dsr.clone());
+        frames.push(frame);
         let (crop_m, icp_m) = split(&fused);
         if i == 0 {
             continue; // warm-up: page faults, thread pool, an empty map
@@ -265,6 +336,8 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         dsr_no_seg.push(fuse + extract + register_map);
         segicp_loop.push(segicp);
     }
+    let (pipelined, pipelined_estimates) =
+        pipelined_loop(&frames, &mut cnn, &perceiver, &fusion_params, &tracked)?;
     let mut stages: Vec<Stage> = names
         .iter()
         .zip(&t)
@@ -318,6 +391,9 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         dsr_loop_ms,
         dsr_loop_hz: 1e3 / dsr_loop_ms.max(1e-9),
         dsr_loop_without_segmentation_hz: 1e3 / median(dsr_no_seg).max(1e-9),
+        dsr_pipelined_ms: median(pipelined.clone()),
+        dsr_pipelined_hz: 1e3 / median(pipelined).max(1e-9),
+        pipelined_same_estimates: pipelined_estimates == sequential_estimates,
         segicp_loop_ms: median(segicp_loop),
         dominant_stage: dominant,
         dominant_share: share,
@@ -352,6 +428,14 @@ pub fn run(args: &PipelineBenchArgs) -> anyhow::Result<()> {
         b.dominant_stage,
         100.0 * b.dominant_share,
         b.dsr_loop_without_segmentation_hz
+    );
+    println!(
+        "pipelined (next frame's segmentation beside this frame's fuse + register, fresh map, same frames): \
+         {:.1} ms = {:.2} Hz throughput (bar: 10 Hz) — {}; same estimates as sequential: {}",
+        b.dsr_pipelined_ms,
+        b.dsr_pipelined_hz,
+        if b.dsr_pipelined_hz >= 10.0 { "MET" } else { "NOT met" },
+        if b.pipelined_same_estimates { "yes" } else { "NO" }
     );
     println!(
         "single-frame SegICP (depth to points + crop + register, all objects, warm-started): {:.1} ms/frame",
