@@ -188,6 +188,47 @@ fn split(estimates: &[ObjectEstimate]) -> (f64, f64) {
     (crop, icp)
 }
 
+/// One SegICP-DSR step on `frame` with its `labels`: fuse it (the `first` frame placed at its kinematic
+/// prior), extract the map's tracked-object cloud and register every object on it, warm-started from
+/// `previous` (updated in place). Returns the estimates and the wall times of fusion, map extraction and
+/// registration, ms.
+fn dsr_step(
+    fusion: &mut Fusion,
+    perceiver: &Perceiver,
+    frame: &robots::sensor::Frame,
+    labels: &GrayImage,
+    first: bool,
+    tracked: &[u8],
+    previous: &mut [Option<Isometry3<f64>>],
+) -> anyhow::Result<(Vec<ObjectEstimate>, [f64; 3])> {
+    let t0 = Instant::now();
+    let t_world_ir_prior = perceiver.t_world_ir(&frame.joints)?;
+    if first {
+        fusion.set_initial_pose(t_world_ir_prior);
+    }
+    let report = fusion.process(&FrameInput {
+        index: frame.index,
+        time_s: frame.time_s,
+        depth: &frame.depth_mm,
+        depth_scale_m: 0.001,
+        rgb: Some(&frame.rgb),
+        labels: Some(labels),
+        t_world_prior: Some(t_world_ir_prior),
+    })?;
+    let fuse = ms_since(t0);
+    let t0 = Instant::now();
+    let origin = report.t_world_camera * nalgebra::Point3::origin();
+    let map_cloud = map_to_cloud(fusion.map(), REGISTRATION_MIN_CONFIDENCE, Some(tracked), origin);
+    let extract = ms_since(t0);
+    let t0 = Instant::now();
+    let fused = perceiver.fused(&map_cloud, previous);
+    let register = ms_since(t0);
+    for (p, e) in previous.iter_mut().zip(&fused) {
+        *p = e.t_world_object.as_ref().ok().copied();
+    }
+    Ok((fused, [fuse, extract, register]))
+}
+
 /// The SegICP-DSR loop pipelined over `frames` from a fresh map: each iteration segments the next frame
 /// beside fusing and registering this one (two independent tasks on the same rayon pool, so each fills the
 /// other's serial stretches and the idle core of a one-object registration). Returns each iteration's
@@ -211,28 +252,7 @@ fn pipelined_loop(
         // the loop's pool through the OS scheduler, was slower than the sequential loop).
         let (next, done) = rayon::join(
             || frames.get(i + 1).map(|f| cnn.segment_rgb(&f.rgb)),
-            || -> anyhow::Result<()> {
-                let t_world_ir_prior = perceiver.t_world_ir(&frame.joints)?;
-                if i == 0 {
-                    fusion.set_initial_pose(t_world_ir_prior);
-                }
-                let report = fusion.process(&FrameInput {
-                    index: frame.index,
-                    time_s: frame.time_s,
-                    depth: &frame.depth_mm,
-                    depth_scale_m: 0.001,
-                    rgb: Some(&frame.rgb),
-                    labels: Some(&labels),
-                    t_world_prior: Some(t_world_ir_prior),
-                })?;
-                let origin = report.t_world_camera * nalgebra::Point3::origin();
-                let map_cloud =
-                    map_to_cloud(fusion.map(), REGISTRATION_MIN_CONFIDENCE, Some(tracked), origin);
-                for (k, e) in perceiver.fused(&map_cloud, &previous).iter().enumerate() {
-                    previous[k] = e.t_world_object.as_ref().ok().copied();
-                }
-                Ok(())
-            },
+            || dsr_step(&mut fusion, perceiver, frame, &labels, i == 0, tracked, &mut previous),
         );
         done.with_context(|| format!("pipelined loop, frame {i}"))?;
         if i > 0 {
@@ -297,32 +317,8 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         let (crop_f, icp_f) = split(&single);
         // The depth-to-points pass is part of the frame's crop.
         let crop_f = crop_f + depth_to_points;
-        let t0 = Instant::now();
-        let t_world_ir_prior = perceiver.t_world_ir(&frame.joints)?;
-        if i == 0 {
-            fusion.set_initial_pose(t_world_ir_prior);
-        }
-        let report = fusion.process(&FrameInput {
-            index: frame.index,
-            time_s: frame.time_s,
-            depth: &frame.depth_mm,
-            depth_scale_m: 0.001,
-            rgb: Some(&frame.rgb),
-            labels: Some(&labels),
-            t_world_prior: Some(t_world_ir_prior),
-        })?;
-        let fuse = ms_since(t0);
-        let t0 = Instant::now();
-        let min_conf = REGISTRATION_MIN_CONFIDENCE;
-        let origin = report.t_world_camera * nalgebra::Point3::origin();
-        let map_cloud = map_to_cloud(fusion.map(), min_conf, Some(&tracked), origin);
-        let extract = ms_since(t0);
-        let t0 = Instant::now();
-        let fused = perceiver.fused(&map_cloud, &previous_dsr);
-        let register_map = ms_since(t0);
-        for (k, e) in fused.iter().enumerate() {
-            previous_dsr[k] = e.t_world_object.as_ref().ok().copied();
-        }
+        let (fused, [fuse, extract, register_map]) =
+            dsr_step(&mut fusion, &perceiver, &frame, &labels, i == 0, &tracked, &mut previous_dsr)?;
         sequential_estimates.push(previous_dsr.clone());
         frames.push(frame);
         let (crop_m, icp_m) = split(&fused);
