@@ -53,6 +53,21 @@ pub struct SweepFrame {
     pub times: StageTimes,
 }
 
+/// What [`Sweep::fuse_and_register`] did with one frame.
+pub struct DsrStep {
+    /// SegICP-DSR estimates on the map fused up to and including the frame, one per [`Perceiver::models`]
+    /// entry.
+    pub fused: Vec<ObjectEstimate>,
+    /// Surfels in the map after the frame.
+    pub surfels: usize,
+    /// Fusing the frame, ms.
+    pub fuse_ms: f64,
+    /// The map's tracked-object cloud, ms.
+    pub extract_ms: f64,
+    /// SegICP on that cloud, all tracked objects, ms.
+    pub register_ms: f64,
+}
+
 /// The fusion settings of a head sweep: point-to-plane ICP tracking started from the head kinematics' absolute
 /// camera pose (the robot's joint state through the calibrated mounting), and a confidence threshold of 4
 /// observations instead of ElasticFusion's 10, because a sweep of tens of frames sees each object in fewer
@@ -159,6 +174,23 @@ impl Sweep {
         }
         times.single_ms = ms(t);
 
+        let dsr = self.fuse_and_register(perceiver, &frame, labels)?;
+        times.fuse_ms = dsr.fuse_ms;
+        times.fused_ms = dsr.extract_ms + dsr.register_ms;
+        let DsrStep { fused, surfels, .. } = dsr;
+
+        Ok(SweepFrame { frame, truth, cnn_labels, single, fused, surfels, times })
+    }
+
+    /// The SegICP-DSR half of [`Sweep::step`] on a captured `frame` with its `labels`: fuse it into the map
+    /// (the first frame placed at its kinematic prior), extract the tracked objects' cloud and register every
+    /// object on it, warm-started from the previous frame's estimates (then replaced by these).
+    pub fn fuse_and_register(
+        &mut self,
+        perceiver: &Perceiver,
+        frame: &Frame,
+        labels: &GrayImage,
+    ) -> anyhow::Result<DsrStep> {
         let t = Instant::now();
         let t_world_ir_prior = perceiver.t_world_ir(&frame.joints)?;
         if self.frames == 0 {
@@ -175,23 +207,23 @@ impl Sweep {
                 labels: Some(labels),
                 t_world_prior: Some(t_world_ir_prior),
             })
-            .with_context(|| format!("fusing frame {index}"))?;
+            .with_context(|| format!("fusing frame {}", frame.index))?;
         self.frames += 1;
         self.last_t_world_camera = Some(report.t_world_camera);
-        times.fuse_ms = ms(t);
+        let fuse_ms = ms(t);
 
         let t = Instant::now();
-        let min_conf = REGISTRATION_MIN_CONFIDENCE;
         let tracked = perceiver.tracked_labels();
         let origin = report.t_world_camera * Point3::origin();
-        let map_cloud = map_to_cloud(self.fusion.map(), min_conf, Some(&tracked), origin);
+        let map_cloud = map_to_cloud(self.fusion.map(), REGISTRATION_MIN_CONFIDENCE, Some(&tracked), origin);
+        let extract_ms = ms(t);
+        let t = Instant::now();
         let fused = perceiver.fused(&map_cloud, &self.previous_fused);
         for (k, est) in fused.iter().enumerate() {
             self.previous_fused[k] = est.t_world_object.as_ref().ok().copied();
         }
-        times.fused_ms = ms(t);
-
-        Ok(SweepFrame { frame, truth, cnn_labels, single, fused, surfels: report.surfels, times })
+        let register_ms = ms(t);
+        Ok(DsrStep { fused, surfels: report.surfels, fuse_ms, extract_ms, register_ms })
     }
 }
 

@@ -15,8 +15,6 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use image::{GrayImage, RgbImage};
 use nalgebra::Isometry3;
-use perception::fusion::io::{map_to_cloud, REGISTRATION_MIN_CONFIDENCE};
-use perception::fusion::{FrameInput, Fusion, SensorSetup};
 use perception::segmentation::{CnnSegmenter, PureRustBackend, SegmentationError};
 use scenes::Scene;
 use serde::Serialize;
@@ -25,7 +23,7 @@ use sim::physics::{PhysicsParams, PhysicsWorld};
 
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CameraBelief, LabelSource, ObjectEstimate, Perceiver};
-use crate::pipeline::sweep::sweep_fusion_params;
+use crate::pipeline::sweep::{sweep_fusion_params, Sweep};
 
 /// Arguments of `dsr bench pipeline`.
 #[derive(Debug, Args)]
@@ -188,47 +186,6 @@ fn split(estimates: &[ObjectEstimate]) -> (f64, f64) {
     (crop, icp)
 }
 
-/// One SegICP-DSR step on `frame` with its `labels`: fuse it (the `first` frame placed at its kinematic
-/// prior), extract the map's tracked-object cloud and register every object on it, warm-started from
-/// `previous` (updated in place). Returns the estimates and the wall times of fusion, map extraction and
-/// registration, ms.
-fn dsr_step(
-    fusion: &mut Fusion,
-    perceiver: &Perceiver,
-    frame: &robots::sensor::Frame,
-    labels: &GrayImage,
-    first: bool,
-    tracked: &[u8],
-    previous: &mut [Option<Isometry3<f64>>],
-) -> anyhow::Result<(Vec<ObjectEstimate>, [f64; 3])> {
-    let t0 = Instant::now();
-    let t_world_ir_prior = perceiver.t_world_ir(&frame.joints)?;
-    if first {
-        fusion.set_initial_pose(t_world_ir_prior);
-    }
-    let report = fusion.process(&FrameInput {
-        index: frame.index,
-        time_s: frame.time_s,
-        depth: &frame.depth_mm,
-        depth_scale_m: 0.001,
-        rgb: Some(&frame.rgb),
-        labels: Some(labels),
-        t_world_prior: Some(t_world_ir_prior),
-    })?;
-    let fuse = ms_since(t0);
-    let t0 = Instant::now();
-    let origin = report.t_world_camera * nalgebra::Point3::origin();
-    let map_cloud = map_to_cloud(fusion.map(), REGISTRATION_MIN_CONFIDENCE, Some(tracked), origin);
-    let extract = ms_since(t0);
-    let t0 = Instant::now();
-    let fused = perceiver.fused(&map_cloud, previous);
-    let register = ms_since(t0);
-    for (p, e) in previous.iter_mut().zip(&fused) {
-        *p = e.t_world_object.as_ref().ok().copied();
-    }
-    Ok((fused, [fuse, extract, register]))
-}
-
 /// The SegICP-DSR loop pipelined over `frames` from a fresh map: each iteration segments the next frame
 /// beside fusing and registering this one (two independent tasks on the same rayon pool, so each fills the
 /// other's serial stretches and the idle core of a one-object registration). Returns each iteration's
@@ -239,11 +196,9 @@ fn pipelined_loop(
     cnn: &mut Cnn,
     perceiver: &Perceiver,
     fusion_params: &perception::fusion::FusionParams,
-    tracked: &[u8],
 ) -> anyhow::Result<(Vec<f64>, Vec<Vec<Option<Isometry3<f64>>>>)> {
     let Some(first) = frames.first() else { return Ok((vec![], vec![])) };
-    let mut fusion = Fusion::new(&SensorSetup::kinect(&perceiver.rig), fusion_params.clone())?;
-    let mut previous: Vec<Option<Isometry3<f64>>> = vec![None; perceiver.models.len()];
+    let mut sweep = Sweep::new(perceiver, fusion_params.clone())?;
     let mut labels = cnn.segment_rgb(&first.rgb).context("segmenting frame 0")?;
     let (mut times, mut estimates) = (Vec::new(), Vec::new());
     for (i, frame) in frames.iter().enumerate() {
@@ -252,13 +207,13 @@ fn pipelined_loop(
         // the loop's pool through the OS scheduler, was slower than the sequential loop).
         let (next, done) = rayon::join(
             || frames.get(i + 1).map(|f| cnn.segment_rgb(&f.rgb)),
-            || dsr_step(&mut fusion, perceiver, frame, &labels, i == 0, tracked, &mut previous),
+            || sweep.fuse_and_register(perceiver, frame, &labels),
         );
         done.with_context(|| format!("pipelined loop, frame {i}"))?;
         if i > 0 {
             times.push(ms_since(t0));
         }
-        estimates.push(previous.clone());
+        estimates.push(sweep.last_fused().to_vec());
         if let Some(next) = next {
             labels = next.with_context(|| format!("segmenting frame {}", i + 1))?;
         }
@@ -278,11 +233,10 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
     let candidates_ms = ms_since(t0);
     // The same fusion settings as the robot's looks (demo, experiments).
     let fusion_params = sweep_fusion_params();
-    let mut fusion = Fusion::new(&SensorSetup::kinect(&perceiver.rig), fusion_params.clone())?;
+    let mut sweep = Sweep::new(&perceiver, fusion_params.clone())?;
     let head = session.head_poses();
     let n_obj = perceiver.models.len();
     let mut previous: Vec<Option<Isometry3<f64>>> = vec![None; n_obj];
-    let mut previous_dsr: Vec<Option<Isometry3<f64>>> = vec![None; n_obj];
     let names = [
         "render",
         "segment",
@@ -295,7 +249,6 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
     ];
     let mut t: Vec<Vec<f64>> = vec![vec![]; names.len()];
     let (mut dsr_loop, mut dsr_no_seg, mut segicp_loop) = (vec![], vec![], vec![]);
-    let tracked = perceiver.tracked_labels();
     let mut frames = Vec::with_capacity(args.frames);
     let mut sequential_estimates = Vec::with_capacity(args.frames);
     for i in 0..args.frames {
@@ -317,9 +270,10 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         let (crop_f, icp_f) = split(&single);
         // The depth-to-points pass is part of the frame's crop.
         let crop_f = crop_f + depth_to_points;
-        let (fused, [fuse, extract, register_map]) =
-            dsr_step(&mut fusion, &perceiver, &frame, &labels, i == 0, &tracked, &mut previous_dsr)?;
-        sequential_estimates.push(previous_dsr.clone());
+        let dsr = sweep.fuse_and_register(&perceiver, &frame, &labels)?;
+        let (fuse, extract, register_map) = (dsr.fuse_ms, dsr.extract_ms, dsr.register_ms);
+        let fused = dsr.fused;
+        sequential_estimates.push(sweep.last_fused().to_vec());
         frames.push(frame);
         let (crop_m, icp_m) = split(&fused);
         if i == 0 {
@@ -332,8 +286,7 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         dsr_no_seg.push(fuse + extract + register_map);
         segicp_loop.push(segicp);
     }
-    let (pipelined, pipelined_estimates) =
-        pipelined_loop(&frames, &mut cnn, &perceiver, &fusion_params, &tracked)?;
+    let (pipelined, pipelined_estimates) = pipelined_loop(&frames, &mut cnn, &perceiver, &fusion_params)?;
     let mut stages: Vec<Stage> = names
         .iter()
         .zip(&t)
