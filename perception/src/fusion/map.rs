@@ -325,37 +325,17 @@ impl SurfelMap {
             })
             .sum();
 
-        // New surfels, rows in parallel: each row writes its own run of the new surfels, at the offset its
-        // predecessors' counts give, so the map's order is that of a row-major scan.
+        // New surfels, rows in parallel; rayon's collect keeps the row-major order of a serial scan.
         let before = self.surfels.len();
-        let row_new: Vec<usize> =
-            status.par_chunks(w).map(|row| row.iter().filter(|&&st| st == STATUS_NEW).count()).collect();
-        let total: usize = row_new.iter().sum();
-        let blank = Surfel {
-            position: [0.0; 3],
-            radius: 0.0,
-            normal: [0.0; 3],
-            confidence: 0.0,
-            color: [0; 3],
-            label: NO_LABEL,
-            init_frame: frame,
-            last_frame: frame,
-            label_weights: [0.0; MAX_LABELS],
-        };
-        self.surfels.resize(before + total, blank);
-        let mut runs = Vec::with_capacity(row_new.len());
-        let mut tail = &mut self.surfels[before..];
-        for &k in &row_new {
-            let (run, rest) = tail.split_at_mut(k);
-            runs.push(run);
-            tail = rest;
-        }
-        runs.into_par_iter().zip(status.par_chunks(w)).enumerate().for_each(|(v, (run, row))| {
-            let new_pixels =
-                row.iter().enumerate().filter(|(_, &st)| st == STATUS_NEW).map(|(u, _)| v * w + u);
-            for (s, i) in run.iter_mut().zip(new_pixels) {
+        let new: Vec<Surfel> = status
+            .par_chunks(w)
+            .enumerate()
+            .flat_map_iter(|(v, row)| {
+                row.iter().enumerate().filter(|(_, &st)| st == STATUS_NEW).map(move |(u, _)| v * w + u)
+            })
+            .map(|i| {
                 let meas = &meas[i];
-                *s = Surfel {
+                let mut s = Surfel {
                     position: meas.p,
                     radius: meas.radius,
                     normal: meas.n,
@@ -369,8 +349,10 @@ impl SurfelMap {
                 if m.labels[i] != NO_LABEL {
                     s.vote_label(m.labels[i], meas.weight, cap);
                 }
-            }
-        });
+                s
+            })
+            .collect();
+        self.surfels.extend_from_slice(&new);
         self.last_update_ms = t_update.elapsed().as_secs_f64() * 1e3;
         FuseStats { matched, updated, created: self.surfels.len() - before, removed: 0 }
     }
