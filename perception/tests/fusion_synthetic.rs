@@ -76,23 +76,40 @@ struct Run {
 }
 
 fn run(frames: &[Frame], rig: &Kinect1Rig, params: FusionParams, label_flip: f64, seed: u64) -> Run {
+    run_with_failure(frames, rig, params, label_flip, seed, None)
+}
+
+/// [`run`], with a frame of all-invalid depth fed after frame `fail_after` (it must fail with
+/// [`FusionError::NoValidDepth`]).
+fn run_with_failure(
+    frames: &[Frame],
+    rig: &Kinect1Rig,
+    params: FusionParams,
+    label_flip: f64,
+    seed: u64,
+    fail_after: Option<usize>,
+) -> Run {
+    let invalid = DepthImage::new(rig.ir.intrinsics.width, rig.ir.intrinsics.height);
     let mut fusion = Fusion::new(&SensorSetup::kinect(rig), params).unwrap();
     fusion.set_initial_pose(frames[0].truth);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     for (k, f) in frames.iter().enumerate() {
         let labels =
             if label_flip > 0.0 { flip_labels(&f.labels, label_flip, &mut rng) } else { f.labels.clone() };
-        fusion
-            .process(&FrameInput {
-                index: k as u64,
-                time_s: k as f64 / 30.0,
-                depth: &f.depth,
-                depth_scale_m: 0.001,
-                rgb: Some(&f.rgb),
-                labels: Some(&labels),
-                t_world_prior: None,
-            })
-            .unwrap();
+        let input = FrameInput {
+            index: k as u64,
+            time_s: k as f64 / 30.0,
+            depth: &f.depth,
+            depth_scale_m: 0.001,
+            rgb: Some(&f.rgb),
+            labels: Some(&labels),
+            t_world_prior: None,
+        };
+        fusion.process(&input).unwrap();
+        if fail_after == Some(k) {
+            let bad = FrameInput { depth: &invalid, ..input };
+            assert!(matches!(fusion.process(&bad), Err(FusionError::NoValidDepth { .. })));
+        }
     }
     let est: Vec<Isometry3<f64>> = fusion.trajectory().iter().map(|t| t.1).collect();
     let truth: Vec<Isometry3<f64>> = frames.iter().map(|f| f.truth).collect();
@@ -274,29 +291,8 @@ fn a_failed_frame_in_a_sequence_changes_nothing() {
     let poses = head_sweep(6, Point3::new(0.05, 0.1, 1.45), 0.2);
     let frames = render(&scene, &rig, &poses, 1.42e-3, 52);
     let params = FusionParams { mode: TrackingMode::IcpLabel, ..FusionParams::default() };
-    let invalid = DepthImage::new(320, 240);
-    let fuse = |fail_after: Option<usize>| {
-        let mut fusion = Fusion::new(&SensorSetup::kinect(&rig), params.clone()).unwrap();
-        fusion.set_initial_pose(frames[0].truth);
-        for (k, f) in frames.iter().enumerate() {
-            let input = FrameInput {
-                index: k as u64,
-                time_s: k as f64,
-                depth: &f.depth,
-                depth_scale_m: 0.001,
-                rgb: Some(&f.rgb),
-                labels: Some(&f.labels),
-                t_world_prior: None,
-            };
-            fusion.process(&input).unwrap();
-            if fail_after == Some(k) {
-                let bad = FrameInput { depth: &invalid, ..input };
-                assert!(matches!(fusion.process(&bad), Err(FusionError::NoValidDepth { .. })));
-            }
-        }
-        fusion
-    };
-    let (clean, interrupted) = (fuse(None), fuse(Some(2)));
+    let clean = run_with_failure(&frames, &rig, params.clone(), 0.0, 1, None).fusion;
+    let interrupted = run_with_failure(&frames, &rig, params, 0.0, 1, Some(2)).fusion;
     assert_eq!(clean.trajectory(), interrupted.trajectory());
     assert_eq!(clean.map().surfels(), interrupted.map().surfels());
     assert_eq!(interrupted.frames(), frames.len() as u32);
