@@ -3,6 +3,7 @@
 pub mod fusion;
 pub mod icp;
 pub mod ik;
+mod machine;
 pub mod physics;
 pub mod pipeline;
 pub mod render;
@@ -32,8 +33,18 @@ enum BenchWhat {
     Pipeline(pipeline::PipelineBenchArgs),
 }
 
-/// Runs `dsr bench`.
+/// Runs `dsr bench`; afterwards a line on stderr says how busy the machine was meanwhile (stdout keeps only
+/// the table, or the one JSON object of `--json`).
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    let probe = machine::MachineProbe::start();
+    let out = run_one(args);
+    if let Some(line) = probe.finish() {
+        eprintln!("{line}");
+    }
+    out
+}
+
+fn run_one(args: &BenchArgs) -> anyhow::Result<()> {
     match &args.what {
         BenchWhat::Render(a) => render::run(a),
         BenchWhat::Ik(a) => ik::run(a),

@@ -77,49 +77,44 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
     };
     let mut world = PhysicsWorld::new(&spec, params)?;
     let report = bench::measure(&mut world, args.steps, args.repeats)?;
-    if args.json {
-        println!("{}", serde_json::to_string(&report)?);
-    } else {
-        println!(
-            "{}: {:.1} us/step, {:.0} steps/s, {:.1}x real time at {} Hz ({} bodies, {} contact pairs, {} objects awake)",
-            report.engine,
-            report.us_per_step,
-            report.steps_per_s,
-            report.realtime_factor,
-            (1.0 / report.dt_s).round(),
-            report.bodies,
-            report.contact_pairs,
-            report.awake_objects
-        );
-    }
     #[cfg(feature = "mujoco")]
-    mujoco_column(args, &spec, &report)?;
-    Ok(())
-}
-
-/// The same scene, step and sway in MuJoCo (feature `mujoco`), in the same run, and the speed ratio.
-#[cfg(feature = "mujoco")]
-fn mujoco_column(
-    args: &PhysicsBenchArgs,
-    spec: &sim::physics::WorldSpec,
-    rapier: &sim::physics::bench::PhysicsBenchReport,
-) -> anyhow::Result<()> {
-    let report = sim::mujoco::bench::measure(spec, &PhysicsParams::default(), args.steps, args.repeats)?;
+    let mujoco =
+        Some(sim::mujoco::bench::measure(&spec, &PhysicsParams::default(), args.steps, args.repeats)?);
+    #[cfg(not(feature = "mujoco"))]
+    let mujoco: Option<bench::PhysicsBenchReport> = None;
     // rapier's real-time factor over MuJoCo's: above 1, rapier is faster.
-    let ratio = rapier.realtime_factor / report.realtime_factor;
+    let ratio = mujoco.as_ref().map(|m| report.realtime_factor / m.realtime_factor);
     if args.json {
-        println!("{}", serde_json::to_string(&report)?);
-        println!("{}", serde_json::json!({ "rapier_over_mujoco": ratio }));
-    } else {
+        // One object: rapier's fields, and MuJoCo's beside them when the feature is built.
+        let mut out = serde_json::to_value(&report)?;
+        if let (Some(m), Some(obj)) = (&mujoco, out.as_object_mut()) {
+            obj.insert("mujoco".into(), serde_json::to_value(m)?);
+            obj.insert("rapier_over_mujoco".into(), serde_json::json!(ratio));
+        }
+        println!("{out}");
+        return Ok(());
+    }
+    println!(
+        "{}: {:.1} us/step, {:.0} steps/s, {:.1}x real time at {} Hz ({} bodies, {} contact pairs, {} objects awake)",
+        report.engine,
+        report.us_per_step,
+        report.steps_per_s,
+        report.realtime_factor,
+        (1.0 / report.dt_s).round(),
+        report.bodies,
+        report.contact_pairs,
+        report.awake_objects
+    );
+    if let (Some(m), Some(ratio)) = (&mujoco, ratio) {
         println!(
             "{}: {:.1} us/step, {:.0} steps/s, {:.1}x real time at {} Hz ({} bodies, {} contact pairs)",
-            report.engine,
-            report.us_per_step,
-            report.steps_per_s,
-            report.realtime_factor,
-            (1.0 / report.dt_s).round(),
-            report.bodies,
-            report.contact_pairs
+            m.engine,
+            m.us_per_step,
+            m.steps_per_s,
+            m.realtime_factor,
+            (1.0 / m.dt_s).round(),
+            m.bodies,
+            m.contact_pairs
         );
         println!("rapier / mujoco real-time factor: {ratio:.2}");
     }
