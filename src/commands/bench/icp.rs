@@ -290,32 +290,9 @@ pub fn rendered_sequence(n: usize, seed: u64) -> anyhow::Result<SequenceReport> 
     })
 }
 
-/// The peers' python and folder, when both exist.
+/// The peers' python and folder (holding `icp_on_ply.py`), when both exist.
 fn find_peers(args: &IcpBenchArgs) -> Option<(PathBuf, PathBuf)> {
-    let dirs: Vec<PathBuf> = match &args.peers_dir {
-        Some(d) => vec![d.clone()],
-        None => vec![
-            PathBuf::from("../shared/peers"),
-            PathBuf::from("shared/peers"),
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/peers"),
-        ],
-    };
-    let dir = dirs.into_iter().find(|d| d.join("icp_on_ply.py").exists())?;
-    let python = match &args.peer_python {
-        Some(p) => Some(p.clone()),
-        None => {
-            let mut c = vec![];
-            if let Some(h) = std::env::var_os("PEERS_HOME") {
-                c.push(PathBuf::from(h).join(".venv/bin/python"));
-            }
-            c.push(dir.join(".venv/bin/python"));
-            if let Some(h) = std::env::var_os("HOME") {
-                c.push(PathBuf::from(h).join(".cache/segicp-peers/.venv/bin/python"));
-            }
-            c.into_iter().find(|p| p.exists())
-        }
-    }?;
-    Some((python, dir))
+    super::peers::find("icp_on_ply.py", args.peers_dir.as_deref(), args.peer_python.as_deref())
 }
 
 fn matrix_pose(v: &serde_json::Value) -> Option<Isometry3<f64>> {

@@ -2,9 +2,6 @@
 //! full pose IK time and success rate; runs Drake's peer script beside it when its venv exists and prints
 //! the ratios.
 
-use std::path::PathBuf;
-use std::process::Command;
-
 use clap::Args;
 use planning::bench::{bench_diffik_collision, bench_diffik_reference, bench_ik};
 use serde_json::{json, Value};
@@ -26,23 +23,10 @@ pub struct IkBenchArgs {
     pub json: bool,
 }
 
+/// Drake's peer bench (`bench_diffik.py`), when the peers and their venv are there.
 fn drake_peer() -> Option<Value> {
-    let home = std::env::var_os("HOME")?;
-    let python = PathBuf::from(home).join(".cache/segicp-peers/.venv/bin/python");
-    let script = ["../shared/peers/bench_diffik.py", "shared/peers/bench_diffik.py"]
-        .into_iter()
-        .map(PathBuf::from)
-        .find(|p| p.exists())?;
-    if !python.exists() {
-        return None;
-    }
-    let dir = script.parent()?.to_path_buf();
-    let status = Command::new(&python).arg("bench_diffik.py").current_dir(&dir).status().ok()?;
-    if !status.success() {
-        return None;
-    }
-    let text = std::fs::read_to_string(dir.join("out/diffik.json")).ok()?;
-    serde_json::from_str(&text).ok()
+    let (python, dir) = super::peers::find("bench_diffik.py", None, None)?;
+    super::peers::run_script(&python, &dir, "bench_diffik.py").ok()
 }
 
 /// Runs `dsr bench ik`.

@@ -14,7 +14,7 @@ struct Counters {
     idle: u64,
     /// Ticks the hypervisor ran something else on our virtual CPUs.
     steal: u64,
-    /// This process's user + system ticks.
+    /// This process's user + system ticks, with those of its finished children (a peer script it ran).
     own: u64,
 }
 
@@ -27,11 +27,11 @@ fn read_counters() -> Option<Counters> {
         return None;
     }
     let own_stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the command name (which may hold spaces) start after the last ')'; utime and stime are
-    // fields 14 and 15 of the whole line, i.e. 12 and 13 after the state field.
+    // Fields after the command name (which may hold spaces) start after the last ')': utime, stime, cutime,
+    // cstime are fields 14-17 of the whole line, the 12th-15th after it.
     let rest = own_stat.rsplit_once(')')?.1;
     let g: Vec<&str> = rest.split_whitespace().collect();
-    let own = g.get(11)?.parse::<u64>().ok()? + g.get(12)?.parse::<u64>().ok()?;
+    let own = (11..15).map(|i| g.get(i).and_then(|v| v.parse::<u64>().ok())).sum::<Option<u64>>()?;
     Some(Counters { total: f[..8].iter().sum(), idle: f[3] + f[4], steal: f[7], own })
 }
 

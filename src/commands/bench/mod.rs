@@ -4,6 +4,7 @@ pub mod fusion;
 pub mod icp;
 pub mod ik;
 mod machine;
+mod peers;
 pub mod physics;
 pub mod pipeline;
 pub mod render;

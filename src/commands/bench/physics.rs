@@ -54,9 +54,69 @@ pub struct PhysicsBenchArgs {
     /// Robot joints as one multibody or as impulse joints (default: `PhysicsParams`'s).
     #[arg(long, value_enum)]
     pub robot_model: Option<RobotModelChoice>,
+    /// Also run the peers' MuJoCo capsule-arm bench (`../shared/peers/bench_mujoco.py`: the issue's anchor
+    /// "for scale", 8-13 µs per step on this machine when it was written) alternating with ours, round by
+    /// round, and print the ratio: a statement that does not depend on how fast the machine is this minute.
+    #[arg(long)]
+    pub peer: bool,
+    /// Side-by-side rounds with `--peer` (each: our scene, then the peer's script).
+    #[arg(long, default_value_t = 3)]
+    pub peer_rounds: usize,
     /// Print JSON instead of a line of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The issue's anchor: MuJoCo steps the peers' 7-link capsule arm with a box on a table in 8-13 µs here.
+const ANCHOR_US: [f64; 2] = [8.0, 13.0];
+
+/// One side-by-side round: our scene's step and the peer's MuJoCo capsule-arm step (µs, medians of each).
+#[derive(Debug, serde::Serialize)]
+struct PeerRound {
+    rapier_us: f64,
+    mujoco_anchor_us: f64,
+    ratio: f64,
+}
+
+/// Alternates our measurement (a fresh world each round) with the peers' `bench_mujoco.py` (euler, one
+/// `nstep` call per run).
+fn peer_rounds(
+    args: &PhysicsBenchArgs,
+    spec: &sim::physics::WorldSpec,
+    params: &PhysicsParams,
+) -> anyhow::Result<serde_json::Value> {
+    let (python, dir) = super::peers::find("bench_mujoco.py", None, None).context(
+        "--peer: no peers found (bench_mujoco.py in ../shared/peers and a python with mujoco: $PEERS_HOME/.venv or \
+         ~/.cache/segicp-peers/.venv from ../shared/peers/setup.sh)",
+    )?;
+    let mut rounds = Vec::new();
+    let mut version = serde_json::Value::Null;
+    for _ in 0..args.peer_rounds.max(1) {
+        let mut world = PhysicsWorld::new(spec, params.clone())?;
+        let ours = bench::measure(&mut world, args.steps, args.repeats)?;
+        let peer = super::peers::run_script(&python, &dir, "bench_mujoco.py")?;
+        version = peer["mujoco"].clone();
+        let anchor = peer["euler"]["nstep"]["us_per_step_median"]
+            .as_f64()
+            .context("bench_mujoco.py: no euler.nstep.us_per_step_median in its JSON")?;
+        rounds.push(PeerRound {
+            rapier_us: ours.us_per_step,
+            mujoco_anchor_us: anchor,
+            ratio: ours.us_per_step / anchor,
+        });
+    }
+    let mut ratios: Vec<f64> = rounds.iter().map(|r| r.ratio).collect();
+    ratios.sort_by(f64::total_cmp);
+    let n = ratios.len();
+    let median = 0.5 * (ratios[(n - 1) / 2] + ratios[n / 2]);
+    Ok(serde_json::json!({
+        "script": "bench_mujoco.py (euler, nstep)",
+        "mujoco": version,
+        "rounds": rounds,
+        "median_ratio": median,
+        "anchor_us": ANCHOR_US,
+        "implied_us_at_anchor": [median * ANCHOR_US[0], median * ANCHOR_US[1]],
+    }))
 }
 
 /// Runs the benchmark.
@@ -75,7 +135,7 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
         robot_model: args.robot_model.map_or(defaults.robot_model, RobotModel::from),
         ..defaults
     };
-    let mut world = PhysicsWorld::new(&spec, params)?;
+    let mut world = PhysicsWorld::new(&spec, params.clone())?;
     let report = bench::measure(&mut world, args.steps, args.repeats)?;
     #[cfg(feature = "mujoco")]
     let mujoco =
@@ -84,12 +144,18 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
     let mujoco: Option<bench::PhysicsBenchReport> = None;
     // rapier's real-time factor over MuJoCo's: above 1, rapier is faster.
     let ratio = mujoco.as_ref().map(|m| report.realtime_factor / m.realtime_factor);
+    let peer = if args.peer { Some(peer_rounds(args, &spec, &params)?) } else { None };
     if args.json {
-        // One object: rapier's fields, and MuJoCo's beside them when the feature is built.
+        // One object: rapier's fields, MuJoCo's on the same scene when the feature is built, the peer anchor.
         let mut out = serde_json::to_value(&report)?;
-        if let (Some(m), Some(obj)) = (&mujoco, out.as_object_mut()) {
-            obj.insert("mujoco".into(), serde_json::to_value(m)?);
-            obj.insert("rapier_over_mujoco".into(), serde_json::json!(ratio));
+        if let Some(obj) = out.as_object_mut() {
+            if let Some(m) = &mujoco {
+                obj.insert("mujoco".into(), serde_json::to_value(m)?);
+                obj.insert("rapier_over_mujoco".into(), serde_json::json!(ratio));
+            }
+            if let Some(p) = &peer {
+                obj.insert("peer_anchor".into(), p.clone());
+            }
         }
         println!("{out}");
         return Ok(());
@@ -117,6 +183,34 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
             m.contact_pairs
         );
         println!("rapier / mujoco real-time factor: {ratio:.2}");
+    }
+    if let Some(p) = &peer {
+        println!(
+            "side by side with the peers' MuJoCo {} capsule arm ({}):",
+            p["mujoco"].as_str().unwrap_or("?"),
+            p["script"].as_str().unwrap_or("?")
+        );
+        println!("{:>6} {:>16} {:>22} {:>8}", "round", "rapier us/step", "MuJoCo anchor us/step", "ratio");
+        for (i, r) in p["rounds"].as_array().into_iter().flatten().enumerate() {
+            println!(
+                "{:>6} {:>16.1} {:>22.2} {:>8.2}",
+                i + 1,
+                r["rapier_us"].as_f64().unwrap_or(f64::NAN),
+                r["mujoco_anchor_us"].as_f64().unwrap_or(f64::NAN),
+                r["ratio"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+        let m = p["median_ratio"].as_f64().unwrap_or(f64::NAN);
+        println!(
+            "median ratio {m:.2}: at the issue's anchor ({:.0}-{:.0} us per MuJoCo step here) the scene's step \
+             would be {:.1}-{:.1} us, {:.0}-{:.0}x real time (bar: 50x, 20 us)",
+            ANCHOR_US[0],
+            ANCHOR_US[1],
+            m * ANCHOR_US[0],
+            m * ANCHOR_US[1],
+            1e3 / (m * ANCHOR_US[0]) ,
+            1e3 / (m * ANCHOR_US[1])
+        );
     }
     Ok(())
 }
