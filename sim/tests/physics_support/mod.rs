@@ -5,9 +5,9 @@
 use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector3, Vector6};
 use robots::models::{names, SystemModel};
 use scenes::objects::{engine, ObjectKind};
-use sim::physics::setup::{object_of_kind, system_world};
+use sim::physics::setup::{object_of_kind, open_pads_around, system_world};
 use sim::physics::{
-    ControlPlan, GripperAction, GripperEvent, JointKnot, JointPath, PhysicsParams, PhysicsWorld,
+    ControlPlan, GripperAction, GripperEvent, JointKnot, JointPath, PhysicsParams, PhysicsWorld, WorldSpec,
 };
 
 /// Head pan/tilt used by the fixtures (rad).
@@ -208,4 +208,87 @@ impl CartesianPlan {
     pub fn pose(&self) -> Isometry3<f64> {
         self.pose
     }
+}
+
+/// Angle between the held funnel's axis and the approach axis (rad): the insertion trials' 80°
+/// (`FUNNEL_HOLD_PHI_RAD` of the `dsr` trials), where the bowl clears the palm and the finger links.
+pub const FUNNEL_HOLD_PHI_RAD: f64 = 80.0 * std::f64::consts::PI / 180.0;
+
+/// Gap between each pad and the collar's flat when a funnel world starts (m), as in the trials.
+pub const FUNNEL_PAD_GAP_M: f64 = 0.0002;
+
+/// Rotation of the hand about the port axis for the funnel insertions (rad), from the pose whose tcp z
+/// points back at the robot (−x): the hand comes in from the side.
+pub const FUNNEL_HAND_YAW_RAD: f64 = 1.5 * std::f64::consts::PI;
+
+/// Funnel in the tcp frame when held by its collar in the trials' in-hand pose
+/// (`planning::tasks::t_tcp_funnel` at [`FUNNEL_HOLD_PHI_RAD`]).
+pub fn t_tcp_funnel_held() -> Isometry3<f64> {
+    planning::tasks::t_tcp_funnel(FUNNEL_HOLD_PHI_RAD)
+}
+
+/// The funnel in the trials' in-hand pose at tcp pose `t_world_tcp`, and the finger travel that puts the
+/// pads [`FUNNEL_PAD_GAP_M`] outside the collar (m).
+pub fn funnel_held_at(t_world_tcp: &Isometry3<f64>) -> (Isometry3<f64>, f64) {
+    (t_world_tcp * t_tcp_funnel_held(), scenes::objects::funnel::FUNNEL_COLLAR_RADIUS_M + FUNNEL_PAD_GAP_M)
+}
+
+/// The start of a funnel insertion: the world spec, the arm's start configuration and the tcp pose there.
+pub struct FunnelInsertionStart {
+    /// Robot, table, engine and the funnel in the hand, pads open around the collar.
+    pub spec: WorldSpec,
+    /// Arm configuration (rad).
+    pub q0: [f64; 7],
+    /// Tcp pose at `q0` (world; the funnel is placed in the hand from it).
+    pub t_world_tcp: Isometry3<f64>,
+    /// The tcp pose the start was planned for (world; `t_world_tcp` is within 0.01 mm of it).
+    pub above: Isometry3<f64>,
+}
+
+/// The funnel tests' insertion start, planned for the port at its true pose + `offset` (world, m): the tip
+/// on the port axis 5 mm above the rim, pointing down the axis (port z is up, the tip's z out of it), the
+/// hand turned by [`FUNNEL_HAND_YAW_RAD`] about the axis (tcp z towards +y, 10° down: the port is too close
+/// to the robot for a hand reaching straight out, and pointing back at the robot folds the elbow to its
+/// limit), the tcp held in [`t_tcp_funnel_held`]. `place` puts the funnel in the hand: given the tcp pose,
+/// it returns the funnel's world pose and the finger travel (m).
+pub fn funnel_insertion_start(
+    offset: Vector3<f64>,
+    place: impl Fn(&Isometry3<f64>) -> (Isometry3<f64>, f64),
+) -> FunnelInsertionStart {
+    let system = robots::models::system();
+    let t_tcp_tip = t_tcp_funnel_held() * scenes::objects::funnel::t_funnel_tip();
+    let believed_port = t_world_port().translation.vector + offset;
+    let tip_above = Isometry3::rotation(Vector3::z() * FUNNEL_HAND_YAW_RAD) * top_down(Vector3::zeros());
+    let tip_above =
+        Isometry3::from_parts((believed_port + Vector3::new(0.0, 0.0, 0.005)).into(), tip_above.rotation);
+    let above = tip_above * t_tcp_tip.inverse();
+    let q0 = ik(&system, &above, &Q_READY);
+    let t_world_tcp = fk_tcp(&system, &q0);
+    let ik_err = (t_world_tcp.translation.vector - above.translation.vector).norm();
+    assert!(ik_err < 1e-5, "IK for the start pose is {:.2} mm off (q {q0:?})", ik_err * 1e3);
+    let (t_world_funnel, travel) = place(&t_world_tcp);
+    let objects = vec![
+        object_of_kind("table", &ObjectKind::Table, t_world_table()),
+        object_of_kind("engine", &ObjectKind::Engine, t_world_engine()),
+        object_of_kind("funnel", &ObjectKind::Funnel, t_world_funnel),
+    ];
+    let mut spec = system_world(&system, Isometry3::identity(), HEAD, &q0, objects).unwrap();
+    open_pads_around(&mut spec, travel, 0.0).unwrap();
+    FunnelInsertionStart { spec, q0, t_world_tcp, above }
+}
+
+/// The grasp before an insertion: the pads close at `q0` and the arm holds still for 0.3 s (the trials'
+/// settle time).
+pub fn funnel_grasp_plan(q0: [f64; 7]) -> ControlPlan {
+    let mut hold = CartesianPlan::new(q0);
+    hold.gripper(GripperAction::Close).wait(0.3);
+    hold.build()
+}
+
+/// The insertion from [`funnel_insertion_start`]: straight down the port axis, 5 mm to the rim and 25 mm in,
+/// at 10 mm/s, then 0.3 s still.
+pub fn funnel_insert_plan(start: &FunnelInsertionStart) -> ControlPlan {
+    let mut plan = CartesianPlan::new(start.q0);
+    plan.move_to(Isometry3::translation(0.0, 0.0, -0.030) * start.above, 0.01).wait(0.3);
+    plan.build()
 }
