@@ -1,6 +1,7 @@
 //! MuJoCo against rapier on the same world spec, plan and scoring code (feature `mujoco`): a scripted cap
-//! grasp and a funnel insertion from the true poses reach the same outcome in both engines with end poses
-//! within 5 mm, and a dropped object settles in MuJoCo without drift.
+//! grasp and a funnel insertion from the true poses (the funnel in the trials' in-hand pose, the gripper's
+//! collision shapes all there) reach the same outcome in both engines with end poses within 5 mm, and a
+//! dropped object settles in MuJoCo without drift.
 //!
 //! Needs libmujoco 3.17.0: `MUJOCO_DYNAMIC_LINK_DIR` at build time and `LD_LIBRARY_PATH` at run time
 //! (`tools/mujoco/install.sh` prints the folder).
@@ -12,7 +13,7 @@ use physics_support::*;
 use robots::models::names;
 use scenes::objects::{engine, funnel, ObjectKind};
 use sim::mujoco::MujocoWorld;
-use sim::physics::setup::{object_of_kind, system_world};
+use sim::physics::setup::{hand_clearance, object_of_kind, system_world};
 use sim::physics::{ControlPlan, GripperAction, PhysicsParams, PhysicsWorld, WorldSpec};
 use sim::scoring::{
     score_cap_grasp, score_funnel_insertion, CapGraspScore, FunnelScore, ScoredWorld, TrialMonitor,
@@ -103,50 +104,15 @@ fn cap_grasp_agrees_across_engines() {
     assert!(d < POSE_AGREEMENT_M, "cap end poses {:.2} mm apart", d * 1e3);
 }
 
-/// Funnel in the tcp frame when held by its collar, tip along the approach (tcp z).
-fn t_tcp_funnel() -> Isometry3<f64> {
-    funnel::t_funnel_grasp().inverse()
-}
-
-/// Gripper links (other than the pads) whose collision pieces the cross-check leaves out: with the funnel
-/// held by its collar, the funnel's bowl intersects the palm box and the finger boxes at the start (rapier
-/// reports ~1.6 kN between gripper_base and funnel in its first step), and each engine resolves that
-/// overlap its own way (rapier at a capped corrective speed, MuJoCo at once), so the comparison would test
-/// the overlap, not the insertion. Both engines get the same reduced spec.
-const OVERLAPPING_GRIPPER_LINKS: [&str; 3] = ["gripper_base", "left_finger", "right_finger"];
-
-/// The funnel insertion of the rapier tests from the true port pose: the funnel starts between nearly
-/// closed pads 5 mm above the rim, the grasp closes, the tcp descends 30 mm at 10 mm/s.
+/// The funnel insertion of the rapier tests (`physics_funnel`) from the true port pose: the funnel in the
+/// trials' in-hand pose (side grasp on the collar at 80° from the approach, clear of the palm and the finger
+/// links, every gripper collision shape kept), the pads 0.2 mm outside the collar, the tip 5 mm above the
+/// rim; the grasp closes for 0.3 s, then the tcp descends 30 mm at 10 mm/s.
 fn insertion_setup() -> (WorldSpec, ControlPlan, ControlPlan) {
-    let system = robots::models::system();
-    let tip_in_tcp = (t_tcp_funnel() * funnel::t_funnel_tip()).translation.vector;
-    let port = t_world_port().translation.vector;
-    let above = top_down(port + Vector3::new(0.0, 0.0, tip_in_tcp.norm() + 0.005));
-    let q0 = ik(&system, &above, &Q_READY);
-    let t_world_tcp = fk_tcp(&system, &q0);
-    let objects = vec![
-        object_of_kind("table", &ObjectKind::Table, t_world_table()),
-        object_of_kind("engine", &ObjectKind::Engine, t_world_engine()),
-        object_of_kind("funnel", &ObjectKind::Funnel, t_world_tcp * t_tcp_funnel()),
-    ];
-    let mut spec = system_world(&system, Isometry3::identity(), HEAD, &q0, objects).unwrap();
-    for (n, v) in spec.initial_positions.iter_mut() {
-        if n == names::JOINT_GRIPPER {
-            *v = funnel::FUNNEL_COLLAR_RADIUS_M + 0.001;
-        }
-    }
-    let mut removed = 0;
-    for body in &mut spec.robot.bodies {
-        let before = body.collisions.len();
-        body.collisions.retain(|(link, _)| !OVERLAPPING_GRIPPER_LINKS.contains(&link.as_str()));
-        removed += before - body.collisions.len();
-    }
-    assert!(removed >= 3, "gripper links renamed? removed {removed} pieces");
-    let mut hold = CartesianPlan::new(q0);
-    hold.gripper(GripperAction::Close).wait(0.3);
-    let mut plan = CartesianPlan::new(q0);
-    plan.move_to(top_down(above.translation.vector - Vector3::new(0.0, 0.0, 0.030)), 0.01).wait(0.3);
-    (spec, hold.build(), plan.build())
+    let start = funnel_insertion_start(Vector3::zeros(), funnel_held_at);
+    let hold = funnel_grasp_plan(start.q0);
+    let plan = funnel_insert_plan(&start);
+    (start.spec, hold, plan)
 }
 
 fn run_insertion<W: ScoredWorld>(
@@ -182,6 +148,9 @@ fn run_insertion<W: ScoredWorld>(
 fn funnel_insertion_agrees_across_engines() {
     let (spec, hold, plan) = insertion_setup();
     let mut r = PhysicsWorld::new(&spec, PhysicsParams::default()).unwrap();
+    // The same start as the rapier tests: nothing but the pads near the funnel.
+    let clearance = hand_clearance(&r, "funnel").unwrap();
+    assert!(clearance.pad_m > 0.0 && clearance.other_m > 0.0, "{clearance:?}");
     let (rs, r_funnel) = run_insertion(&mut r, |w, p| w.set_plan(p).unwrap(), hold.clone(), plan.clone());
     let mut m = MujocoWorld::new(&spec, PhysicsParams::default()).unwrap();
     let (ms, m_funnel) = run_insertion(&mut m, |w, p| w.set_plan(p).unwrap(), hold, plan);
@@ -191,6 +160,14 @@ fn funnel_insertion_agrees_across_engines() {
     assert_eq!(rs.success, ms.success, "outcomes differ: rapier {rs:?}, mujoco {ms:?}");
     assert_eq!(rs.failure, ms.failure);
     assert!(d < POSE_AGREEMENT_M, "funnel end poses {:.2} mm apart", d * 1e3);
+    // Both hold the funnel where the grasp put it (the oracle trials' bound over an insertion).
+    for (name, score) in [("rapier", &rs), ("mujoco", &ms)] {
+        assert!(
+            score.slip_in_hand_m < 5e-4,
+            "{name}: funnel moved {:.2} mm in the hand",
+            score.slip_in_hand_m * 1e3
+        );
+    }
 }
 
 #[test]
