@@ -153,3 +153,37 @@ fn demo_reuses_the_cached_calibration_and_rejects_a_corrupt_or_foreign_one() {
     assert!(err.contains("calib.toml") && err.contains("unusable"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The lines of `results.jsonl` without their timings.
+fn records_without_timings(out: &std::path::Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(out.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("ms");
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn demo_pipelined_and_sequential_give_the_same_records() {
+    let args = ["--no-trials", "--calibration", "oracle"];
+    let (pipelined, sequential) = (temp_dir("demo-pipelined"), temp_dir("demo-sequential"));
+    let p = demo(&pipelined, &args);
+    let s = demo(&sequential, &[&args[..], &["--sequential"]].concat());
+    assert_eq!(p["schedule"], "pipelined", "pipelined is the default");
+    assert_eq!(s["schedule"], "sequential");
+    assert_eq!(p["labels"], "cnn");
+    let (a, b) = (records_without_timings(&pipelined), records_without_timings(&sequential));
+    assert_eq!(a.len(), 6 * 3 * 2, "frames x objects x methods");
+    assert!(a.iter().any(|r| r["estimate"].is_object()), "some estimate: {a:?}");
+    assert_eq!(a, b, "pipelined records differ from the sequential ones");
+    assert_eq!(p["surfels"], s["surfels"]);
+    for summary in [&p, &s] {
+        let st = &summary["stage_ms"];
+        assert!(st["frame_ms"].as_f64().unwrap() > 0.0, "{st}");
+        assert!(summary["sweep_hz"].as_f64().unwrap() > 0.0, "{summary}");
+    }
+}

@@ -85,9 +85,11 @@ fn exp1_scores_both_methods_and_shards_merge_back_to_the_unsharded_run() {
     // frames × objects × methods (every builtin cluttered scene has all three objects).
     assert_eq!(full_records.len(), 2 * 8 * 3 * 3);
 
+    // Shard 1 runs its sweep's stages one after another (the unsharded run is pipelined, the default): the
+    // records must not change, and the schedule is not part of the configuration the merge checks.
     let (a, b) = (temp_dir("shard0"), temp_dir("shard1"));
     exp1(&a, &["--shard", "0/2"]);
-    exp1(&b, &["--shard", "1/2"]);
+    exp1(&b, &["--shard", "1/2", "--sequential"]);
     let merged = temp_dir("merged");
     let o = dsr(&["merge", merged.to_str().unwrap(), b.to_str().unwrap(), a.to_str().unwrap(), "--json"]);
     assert!(o.status.success(), "merge failed: {}", String::from_utf8_lossy(&o.stderr));

@@ -26,7 +26,7 @@ use crate::pipeline::calibration::{
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CalibrationSource, LabelSource, Method, ObjectEstimate, Perceiver};
 use crate::pipeline::records::{mean_std, write_jsonl, PoseRecordLine};
-use crate::pipeline::sweep::{sweep_fusion_params, StageTimes, Sweep};
+use crate::pipeline::sweep::{sweep_fusion_params, FrameRequest, Schedule, StageTimes, Sweep};
 use crate::pipeline::trial::{cap_grasp_trial, funnel_insertion_trial, CapGraspTrial, FunnelInsertionTrial};
 use crate::report::charts::histogram_svg;
 use crate::report::HtmlReport;
@@ -76,6 +76,11 @@ pub struct DemoArgs {
     /// Skip the physical trials (cap grasps and funnel insertions).
     #[arg(long)]
     pub no_trials: bool,
+    /// Run each frame's stages one after another (capture, label, SegICP, fuse, SegICP-DSR) instead of
+    /// pipelined (the next frame's capture and CNN beside this frame's SegICP, fusion and SegICP-DSR); the
+    /// estimates and records are the same either way, bit for bit, only the timings differ.
+    #[arg(long)]
+    pub sequential: bool,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -152,11 +157,18 @@ pub struct DemoSummary {
     pub trials: Vec<CapGraspTrial>,
     /// Physical funnel insertions (cap out, funnel in the hand) planned from the same three engine poses.
     pub insertions: Vec<FunnelInsertionTrial>,
-    /// Mean stage times per frame, ms.
+    /// How the sweep's stages ran: `pipelined` (default) or `sequential` (`--sequential`).
+    pub schedule: Schedule,
+    /// Mean stage times per frame, ms. Pipelined, the stages overlap (see [`StageTimes`]).
     pub stage_ms: StageTimes,
-    /// Frame rate of the SegICP-DSR perception loop in this run (segment + fuse + map registration, mean per
-    /// frame; rendering excluded: it is the simulator's cost), Hz. The paper's bar is 10 Hz.
+    /// 1000 / the mean of segment + fuse + map registration per frame, Hz: the SegICP-DSR stages' own time
+    /// (rendering excluded: it is the simulator's cost). Sequential, that is the perception loop's rate; the
+    /// paper's bar is 10 Hz. Pipelined, these stages ran beside others and shared the cores with them, so it
+    /// is not the loop's rate: see `sweep_hz`.
     pub dsr_loop_hz: f64,
+    /// Frames / the sweep's wall time (every stage: render, CNN, SegICP, fusion, SegICP-DSR), Hz: the sweep's
+    /// measured throughput in either schedule.
+    pub sweep_hz: f64,
     /// Surfels in the final map.
     pub surfels: usize,
     /// Report path.
@@ -237,8 +249,21 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         let st = &summary.stage_ms;
         println!(
             "per frame (ms): render {:.0}, segment {:.0}, SegICP {:.0}, fuse {:.0}, SegICP-DSR {:.0}; SegICP-DSR \
-             perception loop {:.1} Hz (bar 10 Hz); {} surfels",
-            st.render_ms, st.segment_ms, st.single_ms, st.fuse_ms, st.fused_ms, summary.dsr_loop_hz, summary.surfels
+             stages {:.1} Hz (bar 10 Hz); {} sweep {:.1} ms/frame = {:.1} Hz{}; {} surfels",
+            st.render_ms,
+            st.segment_ms,
+            st.single_ms,
+            st.fuse_ms,
+            st.fused_ms,
+            summary.dsr_loop_hz,
+            summary.schedule.name(),
+            st.frame_ms,
+            summary.sweep_hz,
+            match summary.schedule {
+                Schedule::Pipelined => " (stages overlap)",
+                Schedule::Sequential => "",
+            },
+            summary.surfels
         );
         println!("report: {}  ({:.1} s)", summary.report.display(), summary.wall_s);
     }
@@ -369,16 +394,17 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     // The same loop as the experiments (`pipeline::sweep`): capture, label, SegICP on the frame, fuse (head
-    // kinematics as the tracking prior), SegICP-DSR on the map fused so far.
+    // kinematics as the tracking prior), SegICP-DSR on the map fused so far; pipelined unless --sequential.
     let fusion_params = sweep_fusion_params();
-    let mut sweep = Sweep::new(&perceiver, fusion_params.clone())?;
+    let schedule = Schedule::from_sequential_flag(args.sequential);
+    let mut sweep = Sweep::new(&perceiver, fusion_params.clone(), schedule)?;
     let mut records = Vec::new();
     let mut times: Vec<StageTimes> = Vec::new();
     let mut shown: Vec<(u64, Frame, FrameTruth, Option<image::GrayImage>)> = Vec::new();
     let show = shown_frames(args.frames);
+    let plan = FrameRequest::plan(&head, 0, args.frames);
     for i in 0..args.frames {
-        let (pan, tilt) = head[i % head.len()];
-        let f = sweep.step(&mut session, &perceiver, cnn.as_mut(), i as u64, pan, tilt)?;
+        let f = sweep.step(&mut session, &perceiver, cnn.as_mut(), &plan, i)?;
         for (method, estimates) in [(Method::SegIcp, &f.single), (Method::SegIcpDsr, &f.fused)] {
             for est in estimates {
                 let t_true = truth_pose(&f.truth, &est.object);
@@ -397,6 +423,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
     let stage_ms = mean_times(&times);
     let loop_ms = stage_ms.segment_ms + stage_ms.fuse_ms + stage_ms.fused_ms;
     let dsr_loop_hz = if loop_ms > 0.0 { 1e3 / loop_ms } else { f64::NAN };
+    let sweep_hz = if stage_ms.frame_ms > 0.0 { 1e3 / stage_ms.frame_ms } else { f64::NAN };
 
     // The engine is the first tracked object; each method's last estimate drives the plans, then the true pose
     // (the oracle ceiling: what planning and control achieve with perfect perception).
@@ -616,7 +643,9 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
             "SegICP (all objects)",
             "fuse",
             "SegICP-DSR (all objects)",
-            "SegICP-DSR loop Hz",
+            "SegICP-DSR stages Hz",
+            "frame (sweep wall / frames)",
+            "sweep Hz",
         ],
         &[vec![
             format!("{:.0}", stage_ms.render_ms),
@@ -625,13 +654,28 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
             format!("{:.0}", stage_ms.fuse_ms),
             format!("{:.0}", stage_ms.fused_ms),
             format!("{dsr_loop_hz:.1}"),
+            format!("{:.0}", stage_ms.frame_ms),
+            format!("{sweep_hz:.1}"),
         ]],
     );
     report.paragraph(&format!(
-        "Mean ms per frame on this machine (shared; {} rayon threads). The SegICP-DSR loop is segment + fuse + \
-         registration on the map; rendering is the simulator's cost. The paper's bar is 10 Hz; `dsr bench \
-         pipeline` times each stage in isolation. Total wall time {:.1} s.",
+        "Mean ms per frame on this machine (shared; {} rayon threads), {} sweep. SegICP-DSR stages Hz is 1000 / \
+         (segment + fuse + registration on the map); rendering is the simulator's cost. {} The paper's bar is \
+         10 Hz; `dsr bench pipeline` times each stage of a sequential sweep beside a pipelined one. Total wall \
+         time {:.1} s.",
         rayon::current_num_threads(),
+        schedule.name(),
+        match schedule {
+            Schedule::Pipelined => {
+                "Pipelined, the next frame's capture and segmentation ran beside this frame's SegICP, fusion and \
+                 SegICP-DSR: the stages overlap and slow each other, so their sum is more than the frame's share \
+                 of the sweep's wall time, and the sweep's rate (sweep Hz, every stage included) is the loop's \
+                 measured throughput."
+            }
+            Schedule::Sequential => {
+                "Sequential: each frame's stages ran one after another, so they add up to the frame's wall time."
+            }
+        },
         t_start.elapsed().as_secs_f64()
     ));
     report.write(&report_path)?;
@@ -646,8 +690,10 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         rows,
         trials,
         insertions,
+        schedule,
         stage_ms,
         dsr_loop_hz,
+        sweep_hz,
         surfels,
         report: report_path,
         wall_s: t_start.elapsed().as_secs_f64(),
@@ -672,8 +718,11 @@ fn mean_times(times: &[StageTimes]) -> StageTimes {
         render_ms: sum(|t| t.render_ms),
         segment_ms: sum(|t| t.segment_ms),
         single_ms: sum(|t| t.single_ms),
+        points_ms: sum(|t| t.points_ms),
         fuse_ms: sum(|t| t.fuse_ms),
         fused_ms: sum(|t| t.fused_ms),
+        extract_ms: sum(|t| t.extract_ms),
+        frame_ms: sum(|t| t.frame_ms),
     }
 }
 

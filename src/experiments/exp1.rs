@@ -24,7 +24,7 @@ use crate::pipeline::calibration::CalibrationUsed;
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CalibrationSource, LabelSource, ObjectEstimate, Perceiver};
 use crate::pipeline::records::mean_std;
-use crate::pipeline::sweep::{StageTimes, Sweep};
+use crate::pipeline::sweep::{FrameRequest, Schedule, StageTimes, Sweep};
 use crate::report::charts::{histogram_svg, lines_svg, scatter_svg};
 use crate::report::HtmlReport;
 
@@ -161,6 +161,8 @@ pub struct Exp1Perception {
     pub calibration_used: CalibrationUsed,
     /// Fusion parameters of the sweeps' maps.
     pub fusion: perception::fusion::FusionParams,
+    /// How the sweeps' frames are scheduled.
+    pub schedule: Schedule,
 }
 
 impl Exp1Perception {
@@ -171,7 +173,8 @@ impl Exp1Perception {
         let (camera, calibration_used, cnn) = opts.camera_and_cnn()?;
         let perceiver =
             Perceiver::with_camera(&camera, opts.label_source(), nalgebra::Isometry3::identity())?;
-        Ok(Self { perceiver, cnn, calibration_used, fusion })
+        let schedule = Schedule::from_sequential_flag(opts.sequential);
+        Ok(Self { perceiver, cnn, calibration_used, fusion, schedule })
     }
 }
 
@@ -309,10 +312,10 @@ fn run_sweep(
 ) -> anyhow::Result<()> {
     let head = session.head_poses();
     let perceiver = &p.perceiver;
-    let mut sweep = Sweep::new(perceiver, p.fusion.clone())?;
+    let mut sweep = Sweep::new(perceiver, p.fusion.clone(), p.schedule)?;
+    let plan = FrameRequest::plan(&head, 0, cfg.frames);
     for i in 0..cfg.frames {
-        let (pan, tilt) = head[i % head.len()];
-        let f = sweep.step(session, perceiver, p.cnn.as_mut(), i as u64, pan, tilt)?;
+        let f = sweep.step(session, perceiver, p.cnn.as_mut(), &plan, i)?;
         for (k, model) in perceiver.models.iter().enumerate() {
             let class = model.class.id();
             let (visible_px, label_iou) = visibility(&f.truth.labels_rgb, f.cnn_labels.as_ref(), class);
@@ -786,15 +789,24 @@ pub fn build_report(out: &Path, manifest: &Manifest, lines: &[String]) -> anyhow
     let stat = |f: fn(&StageTimes) -> f64| f1(mean_std(&frame_times.iter().map(f).collect::<Vec<_>>()).0);
     report.heading("Mean stage times per frame (ms; the machine was shared)");
     report.table(
-        &["render", "segment", "SegICP (3 objects)", "fuse", "SegICP-DSR (3 objects)"],
+        &[
+            "render",
+            "segment",
+            "SegICP (3 objects)",
+            "fuse",
+            "SegICP-DSR (3 objects)",
+            "frame (sweep wall / frames)",
+        ],
         &[vec![
             stat(|t| t.render_ms),
             stat(|t| t.segment_ms),
             stat(|t| t.single_ms),
             stat(|t| t.fuse_ms),
             stat(|t| t.fused_ms),
+            stat(|t| t.frame_ms),
         ]],
     );
+    report.paragraph(crate::pipeline::sweep::OVERLAP_NOTE);
     report.heading("Trials");
     let trial_rows: Vec<Vec<String>> = manifest
         .trials

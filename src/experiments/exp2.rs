@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::pipeline::estimate::Method;
 use crate::pipeline::records::mean_std;
+use crate::pipeline::sweep::OVERLAP_NOTE;
 use crate::pipeline::trial::cap_grasp_trial_detailed;
 use crate::report::HtmlReport;
 
@@ -146,6 +147,9 @@ pub struct StageMeans {
     pub fuse: f64,
     /// SegICP on the map.
     pub fused: f64,
+    /// The frame's share of the look's wall time (0 in lines written before it was recorded); less than the
+    /// stages' sum in a pipelined look, where they overlap.
+    pub frame: f64,
 }
 
 /// A finished run: the summary, the printed table and where the outputs are.
@@ -396,6 +400,7 @@ pub fn summarize(manifest: &Manifest, lines: &[Line]) -> anyhow::Result<Exp2Summ
         single: mean(&|e| e.times.single_ms),
         fuse: mean(&|e| e.times.fuse_ms),
         fused: mean(&|e| e.times.fused_ms),
+        frame: mean(&|e| e.times.frame_ms),
     };
     Ok(Exp2Summary {
         experiment: EXPERIMENT.into(),
@@ -631,8 +636,14 @@ fn write_report(out: &Path, s: &Exp2Summary, lines: &[Line]) -> anyhow::Result<S
     let sm = &s.stage_ms;
     r.paragraph(&format!(
         "Mean per-frame stage times: render {:.0} ms (simulator), segment {:.0} ms, SegICP {:.0} ms, fuse {:.0} ms, \
-         SegICP-DSR {:.0} ms.",
-        sm.render, sm.segment, sm.single, sm.fuse, sm.fused
+         SegICP-DSR {:.0} ms; frame (look wall time / frames) {:.0} ms. {}",
+        sm.render,
+        sm.segment,
+        sm.single,
+        sm.fuse,
+        sm.fused,
+        sm.frame,
+        OVERLAP_NOTE
     ));
     r.write(&out.join("report.html"))?;
     Ok(table(s))

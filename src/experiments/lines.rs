@@ -15,6 +15,8 @@ use super::setup::EngineFrameEstimate;
 /// One line of `results.jsonl`, tagged by `"record"`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(tag = "record", rename_all = "snake_case")]
+// Lines are read and written a few thousand at a time: the variants' size difference does not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum Line {
     /// An engine pose estimate.
     Estimate(EstimateLine),

@@ -24,7 +24,7 @@ use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{
     CalibrationSource, CameraBelief, LabelSource, Method, ObjectEstimate, Perceiver,
 };
-use crate::pipeline::sweep::{sweep_fusion_params, StageTimes, Sweep};
+use crate::pipeline::sweep::{sweep_fusion_params, FrameRequest, Schedule, StageTimes, Sweep};
 use perception::fusion::FusionParams;
 
 use super::placement::EnginePlacement;
@@ -60,6 +60,11 @@ pub struct PerceptionOptions {
     /// `mode = "IcpLabel"`); recorded in the manifest.
     #[arg(long)]
     pub fusion_params: Option<PathBuf>,
+    /// Run each look's frames stage after stage instead of pipelined (the next frame's capture and CNN beside
+    /// this frame's SegICP, fusion and SegICP-DSR); the records are the same either way but for the timings,
+    /// so it is not part of the recorded configuration.
+    #[arg(long)]
+    pub sequential: bool,
 }
 
 /// The perception configuration as recorded in manifests (what must match across shards).
@@ -167,6 +172,8 @@ pub struct ExperimentPerception {
     pub device_seed: u64,
     /// Fusion parameters of the looks' maps.
     pub fusion: FusionParams,
+    /// How the looks' frames are scheduled.
+    pub schedule: Schedule,
 }
 
 impl ExperimentPerception {
@@ -178,7 +185,14 @@ impl ExperimentPerception {
         let mut perceiver = Perceiver::with_camera(&camera, opts.label_source(), scene.robot.t_world_base)?;
         perceiver.models.retain(|m| m.class == ObjectClass::Engine);
         anyhow::ensure!(perceiver.models.len() == 1, "perception has no engine model");
-        Ok(Self { perceiver, cnn, calibration_used, device_seed: opts.device_seed, fusion })
+        Ok(Self {
+            perceiver,
+            cnn,
+            calibration_used,
+            device_seed: opts.device_seed,
+            fusion,
+            schedule: Schedule::from_sequential_flag(opts.sequential),
+        })
     }
 }
 
@@ -244,11 +258,11 @@ pub fn look(
     let head = session.head_poses();
     let perceiver = &perception.perceiver;
     let symmetry = perceiver.models[0].symmetry;
-    let mut sweep = Sweep::new(perceiver, perception.fusion.clone())?;
+    let mut sweep = Sweep::new(perceiver, perception.fusion.clone(), perception.schedule)?;
     let mut estimates = Vec::with_capacity(2 * frames);
+    let plan = FrameRequest::plan(&head, start, frames);
     for i in 0..frames {
-        let (pan, tilt) = head[(start + i) % head.len()];
-        let f = sweep.step(session, perceiver, perception.cnn.as_mut(), i as u64, pan, tilt)?;
+        let f = sweep.step(session, perceiver, perception.cnn.as_mut(), &plan, i)?;
         let engine_iou =
             f.cnn_labels.as_ref().map(|l| class_iou(l, &f.truth.labels_rgb, ObjectClass::Engine.id()));
         let t_true = f

@@ -219,20 +219,9 @@ impl Perceiver {
             .with_context(|| format!("frame {}: depth to points", frame.index))
     }
 
-    /// SegICP on one frame: every tracked object, with `previous` estimates (world frame, same order as
-    /// [`Perceiver::models`]) for pruning.
-    pub fn single_frame(
-        &self,
-        frame: &Frame,
-        labels: &GrayImage,
-        previous: &[Option<Isometry3<f64>>],
-    ) -> anyhow::Result<Vec<ObjectEstimate>> {
-        let cloud = self.frame_cloud(frame, labels)?;
-        self.register_frame(&cloud, &frame.joints, previous)
-    }
-
-    /// SegICP on a frame's labelled cloud ([`Perceiver::frame_cloud`], RGB camera frame) taken at `joints`: the
-    /// registration half of [`Perceiver::single_frame`].
+    /// SegICP on a frame's labelled cloud ([`Perceiver::frame_cloud`], RGB camera frame) taken at `joints`:
+    /// every tracked object, with `previous` estimates (world frame, same order as [`Perceiver::models`]) for
+    /// pruning.
     pub fn register_frame(
         &self,
         cloud: &PointCloud,

@@ -2,8 +2,17 @@
 //! next pose, label it (CNN or oracle), register every tracked object in that frame alone (SegICP), fuse the
 //! frame into the dense semantic map and register again on the map fused so far (SegICP-DSR).
 //!
-//! `dsr demo` and the experiments run the same loop; a [`Sweep`] is one independent look (a fresh map and fresh
-//! pruning priors), so an experiment that needs independent estimates starts a new one.
+//! `dsr demo`, the experiments and `dsr bench pipeline` run the same loop; a [`Sweep`] is one independent look
+//! (a fresh map and fresh pruning priors), so an experiment that needs independent estimates starts a new one.
+//!
+//! What depends on what: capturing frame k+1 needs only the simulator and the head pose; labelling it needs only
+//! its image; SegICP on frame k needs frame k's image, labels and SegICP's previous estimates; fusing frame k
+//! needs its labels and the map after frame k-1, and SegICP-DSR the map after frame k. So a
+//! [`Schedule::Pipelined`] sweep captures and labels the next frame beside this frame's SegICP, fusion and
+//! SegICP-DSR (two tasks on the one rayon pool, as a sensor + segmentation node and a mapping node would run on
+//! the robot), while [`Schedule::Sequential`] runs each frame's stages one after another. Every stage reads the
+//! same inputs in both, so both give the same frames, labels, maps and estimates, bit for bit; only the stage
+//! timings differ (pipelined stages share the cores with the stages beside them).
 
 use std::time::Instant;
 
@@ -20,7 +29,70 @@ use serde::{Deserialize, Serialize};
 use super::capture::SimSession;
 use super::estimate::{ObjectEstimate, Perceiver};
 
-/// Wall time of each stage of one frame, milliseconds.
+/// What the reports say about stage times in a pipelined sweep.
+pub const OVERLAP_NOTE: &str = "Stage times are each stage's own wall time. In a pipelined sweep (the default; \
+    --sequential runs the stages one after another) the next frame's capture and segmentation run beside this \
+    frame's SegICP, fusion and SegICP-DSR on the same cores, so the stages overlap, slow each other and add up to \
+    more than the frame's share of the sweep's wall time.";
+
+/// How a [`Sweep`] orders its frames' stages (the estimates are the same either way).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Schedule {
+    /// Each frame's stages one after another: capture, label, SegICP, fuse, SegICP-DSR.
+    Sequential,
+    /// The next frame's capture and labelling beside this frame's SegICP, fusion and SegICP-DSR.
+    #[default]
+    Pipelined,
+}
+
+impl Schedule {
+    /// `Sequential` when `sequential`, else `Pipelined` (for a `--sequential` flag).
+    pub fn from_sequential_flag(sequential: bool) -> Self {
+        if sequential {
+            Schedule::Sequential
+        } else {
+            Schedule::Pipelined
+        }
+    }
+
+    /// Lower-case name, as in records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Schedule::Sequential => "sequential",
+            Schedule::Pipelined => "pipelined",
+        }
+    }
+}
+
+/// One frame of a sweep to capture: its index (the sensor-noise stream and the capture time) and the head pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameRequest {
+    /// Frame index.
+    pub index: u64,
+    /// Head pan, rad.
+    pub pan: f64,
+    /// Head tilt, rad.
+    pub tilt: f64,
+}
+
+impl FrameRequest {
+    /// The frames 0..`frames` of a sweep over `head` poses (pan, tilt; rad, at least one), cycling from pose
+    /// `start`.
+    pub fn plan(head: &[(f64, f64)], start: usize, frames: usize) -> Vec<Self> {
+        (0..frames)
+            .map(|i| {
+                let (pan, tilt) = head[(start + i) % head.len()];
+                Self { index: i as u64, pan, tilt }
+            })
+            .collect()
+    }
+}
+
+/// Wall time of each stage of one frame, milliseconds. Each stage is timed on its own; in a
+/// [`Schedule::Pipelined`] sweep the capture and segmentation of a frame ran beside the previous frame's SegICP,
+/// fusion and SegICP-DSR, so stages overlap, each is slowed by the other's use of the cores, and their sum is
+/// more than the frame's share of the sweep's wall time ([`StageTimes::frame_ms`]).
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct StageTimes {
     /// Rendering the Kinect1 frame (depth, RGB, noise): the simulator's cost, not the robot's.
@@ -29,10 +101,22 @@ pub struct StageTimes {
     pub segment_ms: f64,
     /// Depth to points + SegICP on the frame, all tracked objects.
     pub single_ms: f64,
+    /// The depth-to-labelled-points part of `single_ms` (records written before this field: 0).
+    #[serde(default)]
+    pub points_ms: f64,
     /// Fusing the frame into the surfel map.
     pub fuse_ms: f64,
     /// Map to labelled cloud + SegICP on it, all tracked objects.
     pub fused_ms: f64,
+    /// The map-to-cloud part of `fused_ms` (records written before this field: 0).
+    #[serde(default)]
+    pub extract_ms: f64,
+    /// Wall time of the [`Sweep::step`] call that returned the frame (records written before this field: 0).
+    /// Sequential: the sum of the stages. Pipelined: this frame's SegICP, fusion and SegICP-DSR beside the
+    /// next frame's capture and segmentation (the first frame's call also captures and labels it first).
+    /// Summed over a sweep's frames it is the sweep's wall time either way.
+    #[serde(default)]
+    pub frame_ms: f64,
 }
 
 /// What one frame of a look produced.
@@ -93,10 +177,50 @@ pub fn sweep_fusion_params() -> FusionParams {
     }
 }
 
+/// A captured and labelled frame waiting for perception.
+struct Captured {
+    request: FrameRequest,
+    frame: Frame,
+    truth: FrameTruth,
+    cnn_labels: Option<GrayImage>,
+    render_ms: f64,
+    segment_ms: f64,
+}
+
+impl Captured {
+    /// The labels perception uses: the CNN's, or the simulator's label image when no CNN ran (the oracle
+    /// mode, reported by the caller). Nothing else of the truth reaches perception.
+    fn labels(&self) -> &GrayImage {
+        self.cnn_labels.as_ref().unwrap_or(&self.truth.labels_rgb)
+    }
+}
+
+/// Captures `request` and labels it with `cnn` (none: the oracle's label image is used later).
+fn capture_and_label<B: Backend>(
+    session: &mut SimSession,
+    cnn: Option<&mut CnnSegmenter<B>>,
+    request: FrameRequest,
+) -> anyhow::Result<Captured> {
+    let t = Instant::now();
+    let (frame, truth) = session.capture(request.index, request.pan, request.tilt);
+    let render_ms = ms(t);
+    let t = Instant::now();
+    let cnn_labels = match cnn {
+        Some(seg) => {
+            Some(seg.segment_rgb(&frame.rgb).with_context(|| format!("segmenting frame {}", request.index))?)
+        }
+        None => None,
+    };
+    Ok(Captured { request, frame, truth, cnn_labels, render_ms, segment_ms: ms(t) })
+}
+
 /// One independent look: its own surfel map and its own pruning priors (the previous frame's estimates).
 pub struct Sweep {
     fusion: Fusion,
     params: FusionParams,
+    schedule: Schedule,
+    /// The next frame, captured and labelled during the previous step (pipelined).
+    pending: Option<Captured>,
     previous_single: Vec<Option<Isometry3<f64>>>,
     previous_fused: Vec<Option<Isometry3<f64>>>,
     frames: usize,
@@ -104,14 +228,17 @@ pub struct Sweep {
 }
 
 impl Sweep {
-    /// A new look for `perceiver` (its believed camera sets the fusion's sensor model).
-    pub fn new(perceiver: &Perceiver, params: FusionParams) -> anyhow::Result<Self> {
+    /// A new look for `perceiver` (its believed camera sets the fusion's sensor model), its frames run in
+    /// `schedule`.
+    pub fn new(perceiver: &Perceiver, params: FusionParams, schedule: Schedule) -> anyhow::Result<Self> {
         let fusion = Fusion::new(&SensorSetup::kinect(&perceiver.rig), params.clone())
             .context("creating the fusion")?;
         let n = perceiver.models.len();
         Ok(Self {
             fusion,
             params,
+            schedule,
+            pending: None,
             previous_single: vec![None; n],
             previous_fused: vec![None; n],
             frames: 0,
@@ -141,51 +268,87 @@ impl Sweep {
         map_to_cloud(self.fusion.map(), self.params.confidence_threshold, None, origin)
     }
 
-    /// Captures frame `index` with the head at (`pan`, `tilt`) rad, labels it with `cnn` (or, with `None`, the
-    /// simulator's label image: an oracle the caller must report) and runs both methods.
-    pub fn step<B: Backend>(
+    /// Runs frame `plan[i]` of the sweep's `plan` ([`FrameRequest::plan`]): captures it (unless the previous
+    /// step already did), labels it with `cnn` (or, with `None`, the simulator's label image: an oracle the
+    /// caller must report), runs SegICP on it, fuses it and runs SegICP-DSR on the map. A
+    /// [`Schedule::Pipelined`] sweep captures and labels `plan[i + 1]` beside this frame's perception and keeps
+    /// it for the next call.
+    ///
+    /// # Errors
+    /// `i` is out of the plan; segmentation, fusion or the head kinematics fail; or the frame prepared in the
+    /// previous step is not `plan[i]` (steps out of order).
+    pub fn step<B: Backend + Send>(
         &mut self,
         session: &mut SimSession,
         perceiver: &Perceiver,
-        cnn: Option<&mut CnnSegmenter<B>>,
-        index: u64,
-        pan: f64,
-        tilt: f64,
+        mut cnn: Option<&mut CnnSegmenter<B>>,
+        plan: &[FrameRequest],
+        i: usize,
     ) -> anyhow::Result<SweepFrame> {
-        let mut times = StageTimes::default();
-        let t = Instant::now();
-        let (frame, truth) = session.capture(index, pan, tilt);
-        times.render_ms = ms(t);
-
-        let t = Instant::now();
-        let cnn_labels = match cnn {
-            Some(seg) => {
-                Some(seg.segment_rgb(&frame.rgb).with_context(|| format!("segmenting frame {index}"))?)
-            }
-            None => None,
+        let t0 = Instant::now();
+        let this = *plan.get(i).with_context(|| format!("frame {i} of a {}-frame plan", plan.len()))?;
+        let next = plan.get(i + 1).copied();
+        let captured = match self.pending.take() {
+            Some(p) if p.request == this => p,
+            Some(p) => anyhow::bail!(
+                "the sweep prepared frame {} ({:?}) but was asked for frame {} ({this:?})",
+                p.request.index,
+                p.request,
+                this.index
+            ),
+            None => capture_and_label(session, cnn.as_deref_mut(), this)?,
         };
-        let labels = cnn_labels.as_ref().unwrap_or(&truth.labels_rgb);
-        times.segment_ms = ms(t);
+        let (prepared, perceived) = match (self.schedule, next) {
+            (Schedule::Pipelined, Some(next)) => rayon::join(
+                || capture_and_label(session, cnn, next).map(Some),
+                || self.perceive(perceiver, &captured),
+            ),
+            _ => (Ok(None), self.perceive(perceiver, &captured)),
+        };
+        // This frame's error first, as in the sequential order.
+        let (single, [single_ms, points_ms], dsr) = perceived?;
+        self.pending = prepared?;
+        let Captured { frame, truth, cnn_labels, render_ms, segment_ms, .. } = captured;
+        let times = StageTimes {
+            render_ms,
+            segment_ms,
+            single_ms,
+            points_ms,
+            fuse_ms: dsr.fuse_ms,
+            fused_ms: dsr.extract_ms + dsr.register_ms,
+            extract_ms: dsr.extract_ms,
+            frame_ms: ms(t0),
+        };
+        let DsrStep { fused, surfels, .. } = dsr;
+        Ok(SweepFrame { frame, truth, cnn_labels, single, fused, surfels, times })
+    }
 
+    /// Both methods on a captured frame: SegICP on the frame (warm-started from the previous frame's estimates,
+    /// then replaced by these; with its ms and that of its depth-to-points part), then
+    /// [`Sweep::fuse_and_register`].
+    fn perceive(
+        &mut self,
+        perceiver: &Perceiver,
+        c: &Captured,
+    ) -> anyhow::Result<(Vec<ObjectEstimate>, [f64; 2], DsrStep)> {
+        let labels = c.labels();
         let t = Instant::now();
-        let single = perceiver.single_frame(&frame, labels, &self.previous_single)?;
+        let cloud = perceiver.frame_cloud(&c.frame, labels)?;
+        let points_ms = ms(t);
+        let single = perceiver.register_frame(&cloud, &c.frame.joints, &self.previous_single)?;
+        drop(cloud);
         for (k, est) in single.iter().enumerate() {
             self.previous_single[k] = est.t_world_object.as_ref().ok().copied();
         }
-        times.single_ms = ms(t);
-
-        let dsr = self.fuse_and_register(perceiver, &frame, labels)?;
-        times.fuse_ms = dsr.fuse_ms;
-        times.fused_ms = dsr.extract_ms + dsr.register_ms;
-        let DsrStep { fused, surfels, .. } = dsr;
-
-        Ok(SweepFrame { frame, truth, cnn_labels, single, fused, surfels, times })
+        let single_ms = ms(t);
+        let dsr = self.fuse_and_register(perceiver, &c.frame, labels)?;
+        Ok((single, [single_ms, points_ms], dsr))
     }
 
     /// The SegICP-DSR half of [`Sweep::step`] on a captured `frame` with its `labels`: fuse it into the map
     /// (the first frame placed at its kinematic prior), extract the tracked objects' cloud and register every
     /// object on it, warm-started from the previous frame's estimates (then replaced by these).
-    pub fn fuse_and_register(
+    fn fuse_and_register(
         &mut self,
         perceiver: &Perceiver,
         frame: &Frame,
@@ -229,4 +392,76 @@ impl Sweep {
 
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::estimate::{CameraBelief, LabelSource};
+    use perception::segmentation::PureRustBackend;
+    use scenes::Scene;
+
+    /// What a frame's perception produced, without timings: labels, both methods' poses and crop sizes,
+    /// surfels.
+    type Outcome = (Option<GrayImage>, Vec<(Result<Isometry3<f64>, String>, usize)>, usize);
+
+    fn outcome(f: &SweepFrame) -> Outcome {
+        let poses =
+            f.single.iter().chain(&f.fused).map(|e| (e.t_world_object.clone(), e.crop_points)).collect();
+        (f.cnn_labels.clone(), poses, f.surfels)
+    }
+
+    /// A short CNN-labelled sweep of the default scene in `schedule`; every frame's outcome.
+    fn sweep(schedule: Schedule, frames: usize) -> Vec<Outcome> {
+        let scene = Scene::resolve("oil_change").unwrap();
+        let mut session = SimSession::new(&scene, 3, true).unwrap();
+        let mut cnn: CnnSegmenter<PureRustBackend> =
+            CnnSegmenter::load(concat!(env!("CARGO_MANIFEST_DIR"), "/models/segnet.onnx")).unwrap();
+        let camera = CameraBelief::oracle(&session.device);
+        let perceiver =
+            Perceiver::with_camera(&camera, LabelSource::Cnn, session.inst.robot.t_world_base).unwrap();
+        let plan = FrameRequest::plan(&session.head_poses(), 0, frames);
+        let mut sweep = Sweep::new(&perceiver, sweep_fusion_params(), schedule).unwrap();
+        (0..frames)
+            .map(|i| {
+                let f = sweep.step(&mut session, &perceiver, Some(&mut cnn), &plan, i).unwrap();
+                assert_eq!(f.frame.index, i as u64);
+                outcome(&f)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn pipelined_sweep_gives_the_sequential_estimates_bit_for_bit() {
+        let sequential = sweep(Schedule::Sequential, 3);
+        let pipelined = sweep(Schedule::Pipelined, 3);
+        assert_eq!(sequential.len(), 3);
+        // The sweep found things (an all-failure run would compare equal too).
+        let last = &sequential[2];
+        assert!(last.1.iter().any(|(pose, _)| pose.is_ok()), "no estimate in the last frame: {:?}", last.1);
+        assert!(last.2 > 1000, "surfels {}", last.2);
+        assert!(last.0.is_some(), "CNN labels");
+        for (k, (s, p)) in sequential.iter().zip(&pipelined).enumerate() {
+            assert!(s == p, "frame {k}: pipelined differs from sequential");
+        }
+    }
+
+    #[test]
+    fn a_pipelined_sweep_refuses_a_frame_other_than_the_one_it_prepared() {
+        let scene = Scene::resolve("oil_change").unwrap();
+        let mut session = SimSession::new(&scene, 3, true).unwrap();
+        let camera = CameraBelief::oracle(&session.device);
+        let perceiver =
+            Perceiver::with_camera(&camera, LabelSource::Oracle, session.inst.robot.t_world_base).unwrap();
+        let plan = FrameRequest::plan(&session.head_poses(), 0, 3);
+        let mut sweep = Sweep::new(&perceiver, sweep_fusion_params(), Schedule::Pipelined).unwrap();
+        let no_cnn = || None::<&mut CnnSegmenter<PureRustBackend>>;
+        sweep.step(&mut session, &perceiver, no_cnn(), &plan, 0).unwrap();
+        let err = sweep
+            .step(&mut session, &perceiver, no_cnn(), &plan, 2)
+            .err()
+            .expect("frame 2 asked while frame 1 was prepared");
+        let msg = err.to_string();
+        assert!(msg.contains("prepared frame 1") && msg.contains("asked for frame 2"), "{msg}");
+    }
 }

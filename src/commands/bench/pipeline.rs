@@ -4,7 +4,11 @@
 //! map extraction, crop, candidates (built once, then cached), ICP (SegICP on one frame and on the fused map),
 //! an IK step (differential IK QP) and a physics step (rapier, 1 kHz); then the frame rate of the SegICP-DSR
 //! perception loop (segment + fuse + crop + register on the map) and of the single-frame SegICP loop
-//! (crop + register), against the paper's 10 Hz bar.
+//! (crop + register), against the paper's 10 Hz bar. The stages are timed in the product's sweep
+//! (`pipeline::sweep`, as `dsr demo` and the experiments run it) in its sequential schedule; the same sweep then
+//! runs pipelined (the next frame's capture and segmentation beside this frame's SegICP, fusion and map
+//! registration) on the same frames from a fresh map, for its throughput and to check that every frame's
+//! estimates are bit-identical to the sequential run's.
 //!
 //! Calibration is the true device (ORACLE, reported as such): the bench times stages, not calibration quality.
 
@@ -13,9 +17,8 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use image::{GrayImage, RgbImage};
 use nalgebra::Isometry3;
-use perception::segmentation::{CnnSegmenter, PureRustBackend, SegmentationError};
+use perception::segmentation::{Backend, CnnSegmenter, PureRustBackend};
 use scenes::Scene;
 use serde::Serialize;
 use sim::physics::setup::world_from_scene;
@@ -23,7 +26,7 @@ use sim::physics::{PhysicsParams, PhysicsWorld};
 
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CameraBelief, LabelSource, ObjectEstimate, Perceiver};
-use crate::pipeline::sweep::{sweep_fusion_params, Sweep};
+use crate::pipeline::sweep::{sweep_fusion_params, FrameRequest, Schedule, StageTimes, Sweep};
 
 /// Arguments of `dsr bench pipeline`.
 #[derive(Debug, Args)]
@@ -100,11 +103,21 @@ impl Cnn {
         }
     }
 
-    fn segment_rgb(&mut self, rgb: &RgbImage) -> Result<GrayImage, SegmentationError> {
+    /// [`sweep`] sequential, then pipelined, on this engine.
+    fn sweeps(
+        &mut self,
+        scene: &Scene,
+        seed: u64,
+        perceiver: &Perceiver,
+        frames: usize,
+    ) -> anyhow::Result<[Vec<BenchFrame>; 2]> {
+        let both = |cnn: &mut dyn FnMut(Schedule) -> anyhow::Result<Vec<BenchFrame>>| {
+            Ok([cnn(Schedule::Sequential)?, cnn(Schedule::Pipelined)?])
+        };
         match self {
-            Cnn::Rust(c) => c.segment_rgb(rgb),
+            Cnn::Rust(c) => both(&mut |s| sweep(c, scene, seed, perceiver, frames, s)),
             #[cfg(feature = "ort")]
-            Cnn::Ort(c) => c.segment_rgb(rgb),
+            Cnn::Ort(c) => both(&mut |s| sweep(c, scene, seed, perceiver, frames, s)),
         }
     }
 }
@@ -138,14 +151,18 @@ pub struct PipelineBench {
     pub dsr_loop_hz: f64,
     /// The same loop without segmentation (labels given), Hz: what the rest of the loop allows.
     pub dsr_loop_without_segmentation_hz: f64,
-    /// Median wall time of one iteration of the pipelined SegICP-DSR loop, ms: the next frame's segmentation
-    /// running beside this frame's fuse + map extraction + crop + register (as a segmentation node and a
-    /// mapping node would on the robot), on the same frames from a fresh map. Its rate is the loop's
-    /// throughput; `dsr_loop_ms` stays each frame's latency from image to estimate.
-    pub dsr_pipelined_ms: f64,
-    /// 1000 / `dsr_pipelined_ms`.
-    pub dsr_pipelined_hz: f64,
-    /// Whether the pipelined run gave every frame the same estimates as the sequential one, bit for bit.
+    /// Median wall time of one frame of the whole sequential sweep (render + segment + SegICP + fuse + map
+    /// extraction + register on the map), ms.
+    pub sweep_sequential_ms: f64,
+    /// Median wall time of one frame of the pipelined sweep, ms: the next frame's render + segmentation beside
+    /// this frame's SegICP + fuse + map extraction + register (as a sensor and segmentation node and a mapping
+    /// node would run on the robot), on the same frames from a fresh map. Its rate is the sweep's throughput;
+    /// `dsr_loop_ms` stays each frame's latency from image to estimate.
+    pub sweep_pipelined_ms: f64,
+    /// 1000 / `sweep_pipelined_ms`.
+    pub sweep_pipelined_hz: f64,
+    /// Whether the pipelined run gave every frame the same estimates (SegICP and SegICP-DSR, every object) as
+    /// the sequential one, bit for bit.
     pub pipelined_same_estimates: bool,
     /// Median wall time of single-frame SegICP per frame (crop + register, all tracked objects, warm-started
     /// from the previous frame), ms.
@@ -186,57 +203,55 @@ fn split(estimates: &[ObjectEstimate]) -> (f64, f64) {
     (crop, icp)
 }
 
-/// The SegICP-DSR loop pipelined over `frames` from a fresh map: each iteration segments the next frame
-/// beside fusing and registering this one (two independent tasks on the same rayon pool, so each fills the
-/// other's serial stretches and the idle core of a one-object registration). Returns each iteration's
-/// wall time (the first, a warm-up, left out) and every frame's SegICP-DSR estimates.
-#[allow(clippy::type_complexity)]
-fn pipelined_loop(
-    frames: &[robots::sensor::Frame],
-    cnn: &mut Cnn,
+/// What the bench keeps of one frame of a sweep: stage times, the crop / ICP splits of both registration
+/// passes, and every object's estimate from both methods.
+struct BenchFrame {
+    times: StageTimes,
+    frame_split: (f64, f64),
+    map_split: (f64, f64),
+    estimates: Vec<Option<Isometry3<f64>>>,
+}
+
+/// The product's sweep (`pipeline::sweep`) over the first `frames` head poses of `scene` with `seed`, from a
+/// fresh session and map, in `schedule`.
+fn sweep<B: Backend + Send>(
+    cnn: &mut CnnSegmenter<B>,
+    scene: &Scene,
+    seed: u64,
     perceiver: &Perceiver,
-    fusion_params: &perception::fusion::FusionParams,
-) -> anyhow::Result<(Vec<f64>, Vec<Vec<Option<Isometry3<f64>>>>)> {
-    let Some(first) = frames.first() else { return Ok((vec![], vec![])) };
-    let mut sweep = Sweep::new(perceiver, fusion_params.clone())?;
-    let mut labels = cnn.segment_rgb(&first.rgb).context("segmenting frame 0")?;
-    let (mut times, mut estimates) = (Vec::new(), Vec::new());
-    for (i, frame) in frames.iter().enumerate() {
-        let t0 = Instant::now();
-        // One rayon pool for both (measured: a separate one-thread pool for the CNN, sharing the cores with
-        // the loop's pool through the OS scheduler, was slower than the sequential loop).
-        let (next, done) = rayon::join(
-            || frames.get(i + 1).map(|f| cnn.segment_rgb(&f.rgb)),
-            || sweep.fuse_and_register(perceiver, frame, &labels),
-        );
-        done.with_context(|| format!("pipelined loop, frame {i}"))?;
-        if i > 0 {
-            times.push(ms_since(t0));
-        }
-        estimates.push(sweep.last_fused().to_vec());
-        if let Some(next) = next {
-            labels = next.with_context(|| format!("segmenting frame {}", i + 1))?;
-        }
-    }
-    Ok((times, estimates))
+    frames: usize,
+    schedule: Schedule,
+) -> anyhow::Result<Vec<BenchFrame>> {
+    let mut session = SimSession::new(scene, seed, true)?;
+    let plan = FrameRequest::plan(&session.head_poses(), 0, frames);
+    // The same fusion settings as the robot's looks (demo, experiments).
+    let mut sweep = Sweep::new(perceiver, sweep_fusion_params(), schedule)?;
+    (0..frames)
+        .map(|i| {
+            let f = sweep.step(&mut session, perceiver, Some(&mut *cnn), &plan, i)?;
+            let estimates =
+                f.single.iter().chain(&f.fused).map(|e| e.t_world_object.as_ref().ok().copied()).collect();
+            Ok(BenchFrame {
+                times: f.times,
+                frame_split: split(&f.single),
+                map_split: split(&f.fused),
+                estimates,
+            })
+        })
+        .collect()
 }
 
 /// Runs the benchmark.
 pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
     anyhow::ensure!(args.frames >= 2, "--frames must be at least 2 (the first is a warm-up)");
     let scene = Scene::resolve("oil_change").context("the default scene")?;
-    let mut session = SimSession::new(&scene, args.seed, true)?;
+    let session = SimSession::new(&scene, args.seed, true)?;
     let mut cnn = Cnn::load(args)?;
     let camera = CameraBelief::oracle(&session.device);
     let t0 = Instant::now();
     let perceiver = Perceiver::with_camera(&camera, LabelSource::Cnn, session.inst.robot.t_world_base)?;
     let candidates_ms = ms_since(t0);
-    // The same fusion settings as the robot's looks (demo, experiments).
-    let fusion_params = sweep_fusion_params();
-    let mut sweep = Sweep::new(&perceiver, fusion_params.clone())?;
-    let head = session.head_poses();
     let n_obj = perceiver.models.len();
-    let mut previous: Vec<Option<Isometry3<f64>>> = vec![None; n_obj];
     let names = [
         "render",
         "segment",
@@ -247,46 +262,31 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         "crop (map)",
         "ICP (map)",
     ];
+    let [sequential, pipelined] = cnn.sweeps(&scene, args.seed, &perceiver, args.frames)?;
+    // The first frame is a warm-up: page faults, thread pool, an empty map.
     let mut t: Vec<Vec<f64>> = vec![vec![]; names.len()];
-    let (mut dsr_loop, mut dsr_no_seg, mut segicp_loop) = (vec![], vec![], vec![]);
-    let mut frames = Vec::with_capacity(args.frames);
-    let mut sequential_estimates = Vec::with_capacity(args.frames);
-    for i in 0..args.frames {
-        let (pan, tilt) = head[i % head.len()];
-        let t0 = Instant::now();
-        let (frame, _truth) = session.capture(i as u64, pan, tilt);
-        let render = ms_since(t0);
-        let t0 = Instant::now();
-        let labels = cnn.segment_rgb(&frame.rgb).with_context(|| format!("segmenting frame {i}"))?;
-        let segment = ms_since(t0);
-        let t0 = Instant::now();
-        let cloud = perceiver.frame_cloud(&frame, &labels)?;
-        let depth_to_points = ms_since(t0);
-        let single = perceiver.register_frame(&cloud, &frame.joints, &previous)?;
-        let segicp = ms_since(t0);
-        for (k, e) in single.iter().enumerate() {
-            previous[k] = e.t_world_object.as_ref().ok().copied();
-        }
-        let (crop_f, icp_f) = split(&single);
+    for f in &sequential[1..] {
+        let st = &f.times;
         // The depth-to-points pass is part of the frame's crop.
-        let crop_f = crop_f + depth_to_points;
-        let dsr = sweep.fuse_and_register(&perceiver, &frame, &labels)?;
-        let (fuse, extract, register_map) = (dsr.fuse_ms, dsr.extract_ms, dsr.register_ms);
-        let fused = dsr.fused;
-        sequential_estimates.push(sweep.last_fused().to_vec());
-        frames.push(frame);
-        let (crop_m, icp_m) = split(&fused);
-        if i == 0 {
-            continue; // warm-up: page faults, thread pool, an empty map
-        }
-        for (k, v) in [render, segment, fuse, extract, crop_f, icp_f, crop_m, icp_m].into_iter().enumerate() {
+        let (crop_f, icp_f) = (f.frame_split.0 + st.points_ms, f.frame_split.1);
+        let (crop_m, icp_m) = f.map_split;
+        for (k, v) in [st.render_ms, st.segment_ms, st.fuse_ms, st.extract_ms, crop_f, icp_f, crop_m, icp_m]
+            .into_iter()
+            .enumerate()
+        {
             t[k].push(v);
         }
-        dsr_loop.push(segment + fuse + extract + register_map);
-        dsr_no_seg.push(fuse + extract + register_map);
-        segicp_loop.push(segicp);
     }
-    let (pipelined, pipelined_estimates) = pipelined_loop(&frames, &mut cnn, &perceiver, &fusion_params)?;
+    let per_frame = |frames: &[BenchFrame], f: fn(&StageTimes) -> f64| -> Vec<f64> {
+        frames[1..].iter().map(|x| f(&x.times)).collect()
+    };
+    let dsr_loop = per_frame(&sequential, |t| t.segment_ms + t.fuse_ms + t.fused_ms);
+    let dsr_no_seg = per_frame(&sequential, |t| t.fuse_ms + t.fused_ms);
+    let segicp_loop = per_frame(&sequential, |t| t.single_ms);
+    let sweep_sequential = per_frame(&sequential, |t| t.frame_ms);
+    let sweep_pipelined = per_frame(&pipelined, |t| t.frame_ms);
+    let same = sequential.len() == pipelined.len()
+        && sequential.iter().zip(&pipelined).all(|(a, b)| a.estimates == b.estimates);
     let mut stages: Vec<Stage> = names
         .iter()
         .zip(&t)
@@ -340,9 +340,10 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         dsr_loop_ms,
         dsr_loop_hz: 1e3 / dsr_loop_ms.max(1e-9),
         dsr_loop_without_segmentation_hz: 1e3 / median(dsr_no_seg).max(1e-9),
-        dsr_pipelined_ms: median(pipelined.clone()),
-        dsr_pipelined_hz: 1e3 / median(pipelined).max(1e-9),
-        pipelined_same_estimates: pipelined_estimates == sequential_estimates,
+        sweep_sequential_ms: median(sweep_sequential),
+        sweep_pipelined_ms: median(sweep_pipelined.clone()),
+        sweep_pipelined_hz: 1e3 / median(sweep_pipelined).max(1e-9),
+        pipelined_same_estimates: same,
         segicp_loop_ms: median(segicp_loop),
         dominant_stage: dominant,
         dominant_share: share,
@@ -379,11 +380,13 @@ pub fn run(args: &PipelineBenchArgs) -> anyhow::Result<()> {
         b.dsr_loop_without_segmentation_hz
     );
     println!(
-        "pipelined (next frame's segmentation beside this frame's fuse + register, fresh map, same frames): \
-         {:.1} ms = {:.2} Hz throughput (bar: 10 Hz) — {}; same estimates as sequential: {}",
-        b.dsr_pipelined_ms,
-        b.dsr_pipelined_hz,
-        if b.dsr_pipelined_hz >= 10.0 { "MET" } else { "NOT met" },
+        "whole sweep (render + segment + SegICP + fuse + register on the map) per frame: sequential {:.1} ms; \
+         pipelined (next frame's render + segmentation beside this frame's SegICP + fuse + register, fresh map, \
+         same frames) {:.1} ms = {:.2} Hz throughput (ratio {:.2}); same estimates as sequential: {}",
+        b.sweep_sequential_ms,
+        b.sweep_pipelined_ms,
+        b.sweep_pipelined_hz,
+        b.sweep_pipelined_ms / b.sweep_sequential_ms.max(1e-9),
         if b.pipelined_same_estimates { "yes" } else { "NO" }
     );
     println!(
