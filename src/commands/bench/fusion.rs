@@ -54,9 +54,119 @@ pub struct FusionBenchArgs {
     /// modes and the initial guess still come from the options above).
     #[arg(long)]
     pub params: Option<std::path::PathBuf>,
+    /// Also run the peers' Open3D TSDF bench (`../shared/peers/bench_tsdf.py`: the issue's CPU anchor, TSDF
+    /// integration alone at 11-16 ms per 640x480 frame on this machine when it was written) alternating with
+    /// our frames, round by round, and print the ratios: a statement that does not depend on how fast the
+    /// machine is this minute.
+    #[arg(long)]
+    pub peer: bool,
+    /// Side-by-side rounds with `--peer` (each: the peer's script, then our modes on the same sequence).
+    #[arg(long, default_value_t = 3)]
+    pub peer_rounds: usize,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The issue's anchor: Open3D's (legacy, scalable) TSDF integration of one 640x480 frame takes 11-16 ms here.
+const TSDF_ANCHOR_MS: [f64; 2] = [11.0, 16.0];
+
+/// Our frame medians per mode against the peer's TSDF integration median, one round.
+#[derive(Debug, Serialize)]
+struct PeerRound {
+    tsdf_integrate_ms: f64,
+    /// (configuration, our frame median ms, ratio to the TSDF integration).
+    ours: Vec<(String, f64, f64)>,
+}
+
+/// Alternates the peers' `bench_tsdf.py` with our modes on the same sequence (no padded map sizes, no
+/// surface score), `rounds` times.
+fn peer_rounds(seq: &BenchSequence, opts: &BenchOptions, rounds: usize) -> anyhow::Result<serde_json::Value> {
+    let (python, dir) = super::peers::find("bench_tsdf.py", None, None).context(
+        "--peer: no peers found (bench_tsdf.py in ../shared/peers and a python with open3d: $PEERS_HOME/.venv or \
+         ~/.cache/segicp-peers/.venv from ../shared/peers/setup.sh)",
+    )?;
+    let opts = BenchOptions { padded_sizes: Vec::new(), ..opts.clone() };
+    let mut out = Vec::new();
+    let mut version = serde_json::Value::Null;
+    for _ in 0..rounds.max(1) {
+        let peer = super::peers::run_script(&python, &dir, "bench_tsdf.py")?;
+        version = peer["open3d"].clone();
+        let tsdf = peer["legacy_scalable_tsdf"]["integrate"]["median_ms"]
+            .as_f64()
+            .context("bench_tsdf.py: no legacy_scalable_tsdf.integrate.median_ms in its JSON")?;
+        let runs = run_bench(seq, &opts, None)?;
+        let ours =
+            runs.iter().map(|r| (r.config.clone(), r.frame_median_ms, r.frame_median_ms / tsdf)).collect();
+        out.push(PeerRound { tsdf_integrate_ms: tsdf, ours });
+    }
+    // Median ratio per configuration over the rounds, and the frame time it implies at the anchor.
+    let configs: Vec<String> =
+        out.first().map(|r| r.ours.iter().map(|o| o.0.clone()).collect()).unwrap_or_default();
+    let summary: Vec<serde_json::Value> = configs
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let mut ratios: Vec<f64> = out.iter().map(|r| r.ours[i].2).collect();
+            ratios.sort_by(f64::total_cmp);
+            let n = ratios.len();
+            let m = 0.5 * (ratios[(n - 1) / 2] + ratios[n / 2]);
+            serde_json::json!({
+                "config": c,
+                "median_ratio": m,
+                "implied_frame_ms_at_anchor": [m * TSDF_ANCHOR_MS[0], m * TSDF_ANCHOR_MS[1]],
+            })
+        })
+        .collect();
+    Ok(serde_json::json!({
+        "script": "bench_tsdf.py (legacy ScalableTSDFVolume integrate, median of 50 frames)",
+        "open3d": version,
+        "anchor_ms": TSDF_ANCHOR_MS,
+        "rounds": out,
+        "summary": summary,
+    }))
+}
+
+fn print_peer(p: &serde_json::Value) {
+    println!(
+        "\nside by side with the peers' Open3D {} TSDF integration ({}):",
+        p["open3d"].as_str().unwrap_or("?"),
+        p["script"].as_str().unwrap_or("?")
+    );
+    for (i, r) in p["rounds"].as_array().into_iter().flatten().enumerate() {
+        let ours: Vec<String> = r["ours"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|o| {
+                format!(
+                    "{} {:.1} ms ({:.2}x)",
+                    o[0].as_str().unwrap_or("?"),
+                    o[1].as_f64().unwrap_or(f64::NAN),
+                    o[2].as_f64().unwrap_or(f64::NAN)
+                )
+            })
+            .collect();
+        println!(
+            "round {}: TSDF integrate {:.1} ms; ours {}",
+            i + 1,
+            r["tsdf_integrate_ms"].as_f64().unwrap_or(f64::NAN),
+            ours.join(", ")
+        );
+    }
+    for s in p["summary"].as_array().into_iter().flatten() {
+        let m = s["median_ratio"].as_f64().unwrap_or(f64::NAN);
+        let (lo, hi) = (m * TSDF_ANCHOR_MS[0], m * TSDF_ANCHOR_MS[1]);
+        println!(
+            "{}: median ratio {m:.2}; at the issue's anchor ({:.0}-{:.0} ms per TSDF frame here) a frame would take \
+             {lo:.1}-{hi:.1} ms, {:.1}-{:.1} Hz (bar: 30 Hz)",
+            s["config"].as_str().unwrap_or("?"),
+            TSDF_ANCHOR_MS[0],
+            TSDF_ANCHOR_MS[1],
+            1e3 / hi,
+            1e3 / lo
+        );
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -66,6 +176,9 @@ struct Report<'a> {
     calibration: &'static str,
     rayon_threads: usize,
     runs: &'a [perception::fusion::bench::BenchRun],
+    /// The side-by-side rounds with the peers' TSDF bench (`--peer`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    peer_anchor: Option<&'a serde_json::Value>,
 }
 
 /// Renders the sequence: the true Kinect1 of the scene's session, oracle labels, the true head poses as
@@ -134,12 +247,14 @@ pub fn run(args: &FusionBenchArgs) -> anyhow::Result<()> {
     };
     let nearest = |p: &nalgebra::Point3<f64>| truth.nearest(p);
     let runs = run_bench(&seq, &opts, Some(&nearest))?;
+    let peer = if args.peer { Some(peer_rounds(&seq, &opts, args.peer_rounds)?) } else { None };
     let report = Report {
         sequence: &seq.name,
         labels: "truth (oracle)",
         calibration: "true rig (oracle)",
         rayon_threads: rayon::current_num_threads(),
         runs: &runs,
+        peer_anchor: peer.as_ref(),
     };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
@@ -152,6 +267,9 @@ pub fn run(args: &FusionBenchArgs) -> anyhow::Result<()> {
     );
     for r in rows(&runs) {
         println!("{:<72} {:>10.2} {}", r.name, r.value, r.unit);
+    }
+    if let Some(p) = &peer {
+        print_peer(p);
     }
     Ok(())
 }

@@ -208,8 +208,8 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
             ANCHOR_US[1],
             m * ANCHOR_US[0],
             m * ANCHOR_US[1],
-            1e3 / (m * ANCHOR_US[0]) ,
-            1e3 / (m * ANCHOR_US[1])
+            1e3 / (m * ANCHOR_US[1]),
+            1e3 / (m * ANCHOR_US[0])
         );
     }
     Ok(())
