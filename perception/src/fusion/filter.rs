@@ -13,10 +13,11 @@ use rayon::prelude::*;
 /// Range exponent `d²/2σ_r²` at the cut (3 σ_r).
 const CUT_EXPONENT: f32 = 4.5;
 
-/// Range weight of a depth difference `diff` (metres) for `k = 1/2σ_r²`, times the validity of the
-/// neighbour depth `neighbour` (0 when invalid), without branches or table look-ups.
+/// Range weight of a depth difference `diff` (metres) for `k = 1/2σ_r²`, before the neighbour's validity:
+/// `exp(-diff²k)` below the cut, 0 beyond it, without branches or table look-ups. Symmetric in `diff`
+/// (`diff²` is the same for `-diff`).
 #[inline(always)]
-fn range_weight(diff: f32, neighbour: f32, k: f32) -> f32 {
+fn pair_weight(diff: f32, k: f32) -> f32 {
     let e = diff * diff * k;
     let y = e.min(CUT_EXPONENT) * (1.0 / 16.0);
     // exp(-y), y in [0, 0.28]: Taylor to degree 5 (error < 7e-7 relative), then raised to the 16th power.
@@ -25,7 +26,19 @@ fn range_weight(diff: f32, neighbour: f32, k: f32) -> f32 {
     p *= p;
     p *= p;
     p *= p;
-    if e < CUT_EXPONENT && neighbour > 0.0 {
+    if e < CUT_EXPONENT {
+        p
+    } else {
+        0.0
+    }
+}
+
+/// Range weight of a depth difference `diff` (metres) for `k = 1/2σ_r²`, times the validity of the
+/// neighbour depth `neighbour` (0 when invalid), without branches or table look-ups.
+#[inline(always)]
+fn range_weight(diff: f32, neighbour: f32, k: f32) -> f32 {
+    let p = pair_weight(diff, k);
+    if neighbour > 0.0 {
         p
     } else {
         0.0
@@ -51,6 +64,74 @@ fn tap(ws: f32, src: &[f32], centre: &[f32], k: f32, sw: &mut [f32], sd: &mut [f
 #[target_feature(enable = "avx2")]
 unsafe fn tap_avx2(ws: f32, src: &[f32], centre: &[f32], k: f32, sw: &mut [f32], sd: &mut [f32]) {
     tap(ws, src, centre, k, sw, sd)
+}
+
+/// One tap of the row pass from weights computed before: `sw += w`, `sd += w·d` with `w = ws·pair` where
+/// the neighbour depth `src` is valid (the same sums as [`tap`]: `ws·0 = 0`).
+#[inline(always)]
+fn tap_with_weights(ws: f32, src: &[f32], pair: &[f32], sw: &mut [f32], sd: &mut [f32]) {
+    for (((a, b), &d), &p) in sw.iter_mut().zip(sd.iter_mut()).zip(src).zip(pair) {
+        let w = if d > 0.0 { ws * p } else { 0.0 };
+        *a += w;
+        *b += w * d;
+    }
+}
+
+/// The row pass of the separable filter over one row: the same sums, tap by tap in window order, as
+/// [`tap`] over the row padded with `r` invalid pixels, but each pair of pixels `o` apart gets its range
+/// weight once, for both of them (it depends on the squared depth difference only), so the polynomial
+/// runs `r` times per pixel instead of `2r + 1`. Taps that would read the padding add zero and are left out.
+/// `pairs` holds `r` rows of `row.len()` weights; `sw`, `sd` are the row's sums, zeroed here.
+#[inline(always)]
+fn row_pass(spatial: &[f32], row: &[f32], k: f32, pairs: &mut [f32], sw: &mut [f32], sd: &mut [f32]) {
+    let w = row.len();
+    let r = spatial.len() / 2;
+    for (o, pair) in (1..=r).zip(pairs.chunks_exact_mut(w)) {
+        if o >= w {
+            break;
+        }
+        // pair[u]: pixels u and u + o.
+        for ((p, &c), &d) in pair.iter_mut().zip(&row[..w - o]).zip(&row[o..]) {
+            *p = pair_weight(d - c, k);
+        }
+    }
+    sw.fill(0.0);
+    sd.fill(0.0);
+    for (t, &ws) in spatial.iter().enumerate() {
+        if t == r {
+            tap(ws, row, row, k, sw, sd);
+            continue;
+        }
+        let o = t.abs_diff(r);
+        if o >= w {
+            continue;
+        }
+        let pair = &pairs[(o - 1) * w..(o - 1) * w + w - o];
+        if t < r {
+            // Neighbour u - o of pixel u, for u >= o.
+            tap_with_weights(ws, &row[..w - o], pair, &mut sw[o..], &mut sd[o..]);
+        } else {
+            // Neighbour u + o of pixel u, for u < w - o.
+            tap_with_weights(ws, &row[o..], pair, &mut sw[..w - o], &mut sd[..w - o]);
+        }
+    }
+}
+
+/// [`row_pass`] compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn row_pass_avx2(
+    spatial: &[f32],
+    row: &[f32],
+    k: f32,
+    pairs: &mut [f32],
+    sw: &mut [f32],
+    sd: &mut [f32],
+) {
+    row_pass(spatial, row, k, pairs, sw, sd)
 }
 
 /// The filtered row: `sd / sw` where the centre is valid, 0 elsewhere.
@@ -107,6 +188,18 @@ impl BilateralFilter {
         tap(ws, src, centre, self.range_k, sw, sd)
     }
 
+    /// [`row_pass`] with the widest instructions the CPU has.
+    #[inline]
+    fn row_pass(&self, row: &[f32], pairs: &mut [f32], sw: &mut [f32], sd: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is true only when the CPU reported AVX2.
+            unsafe { row_pass_avx2(&self.spatial, row, self.range_k, pairs, sw, sd) };
+            return;
+        }
+        row_pass(&self.spatial, row, self.range_k, pairs, sw, sd)
+    }
+
     /// Filters `depth` (metres, row-major `width` x `height`, 0 invalid) into `out`; `scratch` holds the
     /// intermediate rows of the separable pass. All three must have `width * height` entries.
     pub fn apply(&self, depth: &[f32], width: usize, height: usize, scratch: &mut [f32], out: &mut [f32]) {
@@ -120,18 +213,12 @@ impl BilateralFilter {
             return;
         }
         let r = self.radius;
-        // Rows: each row copied into a buffer padded with `r` invalid pixels on either side; per tap, one
-        // pass along the row.
+        // Rows: per tap, one pass along the row, with each pair's range weight computed once.
         scratch.par_chunks_mut(width).enumerate().for_each_init(
-            || (vec![0.0f32; width + 2 * r], vec![0.0f32; width], vec![0.0f32; width]),
-            |(pad, sw, sd), (v, row_out)| {
+            || (vec![0.0f32; r * width], vec![0.0f32; width], vec![0.0f32; width]),
+            |(pairs, sw, sd), (v, row_out)| {
                 let row = &depth[v * width..(v + 1) * width];
-                pad[r..r + width].copy_from_slice(row);
-                sw.fill(0.0);
-                sd.fill(0.0);
-                for (t, &ws) in self.spatial.iter().enumerate() {
-                    self.tap(ws, &pad[t..t + width], row, sw, sd);
-                }
+                self.row_pass(row, pairs, sw, sd);
                 finish(row, sw, sd, row_out);
             },
         );
@@ -225,6 +312,46 @@ mod tests {
             }
         }
         out
+    }
+
+    /// The separable filter's row pass as first written: every tap over the row padded with invalid pixels.
+    fn row_pass_padded(f: &BilateralFilter, row: &[f32]) -> Vec<f32> {
+        let (w, r) = (row.len(), f.radius);
+        let mut pad = vec![0.0f32; w + 2 * r];
+        pad[r..r + w].copy_from_slice(row);
+        let (mut sw, mut sd, mut out) = (vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]);
+        for (t, &ws) in f.spatial.iter().enumerate() {
+            f.tap(ws, &pad[t..t + w], row, &mut sw, &mut sd);
+        }
+        finish(row, &sw, &sd, &mut out);
+        out
+    }
+
+    #[test]
+    fn row_pass_with_shared_pair_weights_matches_the_padded_taps_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let f = BilateralFilter::new(6, 4.5, 0.03, false);
+        for w in [640usize, 37, 7, 6, 3, 1] {
+            // Noise, holes and steps on both sides of the 3 σ_r cut.
+            let row: Vec<f32> = (0..w)
+                .map(|u| {
+                    if rng.random_bool(0.1) {
+                        0.0
+                    } else {
+                        1.0 + 0.002 * u as f32
+                            + if (u / 5) % 2 == 0 { 0.0 } else { [0.05, 0.2][u % 2] }
+                            + rng.random_range(-0.01..0.01)
+                    }
+                })
+                .collect();
+            let want = row_pass_padded(&f, &row);
+            let (mut pairs, mut sw, mut sd) = (vec![0.0f32; 6 * w], vec![0.0f32; w], vec![0.0f32; w]);
+            let mut got = vec![0.0f32; w];
+            f.row_pass(&row, &mut pairs, &mut sw, &mut sd);
+            finish(&row, &sw, &sd, &mut got);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&want), "width {w}");
+        }
     }
 
     #[test]
