@@ -224,6 +224,12 @@ impl Prediction {
                         for_footprint_in_rows(s.px, w, r0, r1, |j, _| zmin[j] = zmin[j].min(zb));
                     }
                 }
+                // Each pixel's depth limit of pass 2: within 1 cm or 2 % of the nearest depth (NaN, so no
+                // surfel passes, where nothing landed).
+                for z in zmin.iter_mut() {
+                    let near = f32::from_bits(*z);
+                    *z = (near + (0.01f32).max(0.02 * near)).to_bits();
+                }
                 // Pass 2 writes a pixel's maps whenever its key improves, so they end up holding the minimum
                 // key's surfel without a gather over the surfels afterwards.
                 key.fill(u64::MAX);
@@ -238,9 +244,9 @@ impl Prediction {
                         let rank = ((ci as u64) << 24) | k as u64;
                         let z = s.z;
                         for_footprint_in_rows(s.px, w, r0, r1, |j, d2| {
-                            let near = f32::from_bits(zmin[j]);
-                            if z <= near + (0.01f32).max(0.02 * near) {
-                                let kj = (((d2 * 1e6) as u64) << 32) | rank;
+                            if z <= f32::from_bits(zmin[j]) {
+                                // d2 < 2 (pixel units), so d2·1e6 fits a u32 (a cheaper conversion than u64).
+                                let kj = (((d2 * 1e6) as u32 as u64) << 32) | rank;
                                 if kj < key[j] {
                                     key[j] = kj;
                                     vertex[j] = a.vertex;

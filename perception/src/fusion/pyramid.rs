@@ -358,30 +358,41 @@ fn compute_gradients(level: &mut LevelMaps) {
     });
 }
 
-/// Fills [`LevelMaps::informative_block`] from the intensities and gradients.
+/// Per-pixel flags of [`mark_informative_blocks`]: bit 0 when the intensity and gradient are valid, bit 1
+/// when they are and the gradient is non-zero; branch-free over the row, so the loop vectorises.
+#[inline(always)]
+fn pixel_flags(a: &[f32], g: &[[f32; 2]], out: &mut [u8]) {
+    for ((f, &x), gr) in out.iter_mut().zip(a).zip(g) {
+        let ok = x.is_finite() & gr[0].is_finite();
+        let moving = ok & ((gr[0] != 0.0) | (gr[1] != 0.0));
+        *f = ok as u8 | ((moving as u8) << 1);
+    }
+}
+
+/// Fills [`LevelMaps::informative_block`] from the intensities and gradients: a block needs four valid
+/// pixels and one non-zero gradient. The per-pixel flags of the block's two rows are computed once per
+/// output row (not once per block corner) and combined with byte ANDs and ORs.
 fn mark_informative_blocks(level: &mut LevelMaps) {
     let (w, h) = (level.width, level.height);
     let LevelMaps { intensity, gradient, informative_block, .. } = level;
     let (a, g) = (&*intensity, &*gradient);
-    informative_block.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
-        row.fill(0);
-        if v + 1 >= h || w < 2 {
-            return;
-        }
-        // Per pixel: valid, and whether its gradient is non-zero; a block needs four valid pixels and one
-        // non-zero gradient.
-        let px = |i: usize| {
-            let ok = a[i].is_finite() & g[i][0].is_finite();
-            (ok, ok & ((g[i][0] != 0.0) | (g[i][1] != 0.0)))
-        };
-        for (u, m) in row[..w - 1].iter_mut().enumerate() {
-            let i = v * w + u;
-            let (p00, p01, p10, p11) = (px(i), px(i + 1), px(i + w), px(i + w + 1));
-            let valid = p00.0 & p01.0 & p10.0 & p11.0;
-            let moving = p00.1 | p01.1 | p10.1 | p11.1;
-            *m = (valid & moving) as u8;
-        }
-    });
+    informative_block.par_chunks_mut(w).enumerate().for_each_init(
+        || (vec![0u8; w], vec![0u8; w]),
+        |(top, bottom), (v, row)| {
+            row.fill(0);
+            if v + 1 >= h || w < 2 {
+                return;
+            }
+            pixel_flags(&a[v * w..(v + 1) * w], &g[v * w..(v + 1) * w], top);
+            pixel_flags(&a[(v + 1) * w..(v + 2) * w], &g[(v + 1) * w..(v + 2) * w], bottom);
+            let n = w - 1;
+            let (t0, t1, b0, b1) = (&top[..n], &top[1..], &bottom[..n], &bottom[1..]);
+            for (u, m) in row[..n].iter_mut().enumerate() {
+                let (all, any) = (t0[u] & t1[u] & b0[u] & b1[u], t0[u] | t1[u] | b0[u] | b1[u]);
+                *m = all & (any >> 1) & 1;
+            }
+        },
+    );
 }
 
 #[cfg(test)]
