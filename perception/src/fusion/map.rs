@@ -76,6 +76,26 @@ pub struct SurfelMap {
     last_update_ms: f64,
 }
 
+/// Surfels per parallel run of the update.
+const UPDATE_RUN: usize = 4096;
+/// How many surfels ahead the update prefetches the claimed measurement.
+const PREFETCH_AHEAD: usize = 16;
+
+/// Asks the CPU to bring the cache lines of `x` in (a hint with no effect on results).
+#[inline(always)]
+fn prefetch(x: &Measurement) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = (x as *const Measurement).cast::<i8>();
+        // SAFETY: a prefetch is a hint that never faults; both addresses lie inside `*x`.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(p);
+            _mm_prefetch::<_MM_HINT_T0>(p.add(std::mem::size_of::<Measurement>() - 1));
+        }
+    }
+}
+
 /// What one pixel becomes.
 const STATUS_SKIP: u8 = 0;
 const STATUS_MATCHED: u8 = 1;
@@ -276,52 +296,66 @@ impl SurfelMap {
         let radius_growth = 1.1f32;
         let cap = params.label_histogram_cap;
         let meas = &self.meas;
-        let updated: usize = self
-            .surfels
-            .par_iter_mut()
-            .zip(claims.par_iter())
-            .with_min_len(4096)
-            .map(|(s, c)| {
-                // Taking the claim also resets it for the next frame (a plain load first: most surfels are
-                // not claimed, and a swap is a locked read-modify-write).
-                let key = c.load(Ordering::Relaxed);
-                if key == u64::MAX {
-                    return 0;
+        // Surfels in runs of UPDATE_RUN, each run in order; the measurement of the claim PREFETCH_AHEAD
+        // surfels ahead is prefetched (claims follow the surfels' creation order, which interleaves frames,
+        // so the measurements they name are scattered over the per-pixel buffer and missed the caches).
+        let update = |s: &mut Surfel, c: &AtomicU64| -> usize {
+            // Taking the claim also resets it for the next frame (a plain load first: most surfels are
+            // not claimed, and a swap is a locked read-modify-write).
+            let key = c.load(Ordering::Relaxed);
+            if key == u64::MAX {
+                return 0;
+            }
+            c.store(u64::MAX, Ordering::Relaxed);
+            let i = (key & 0xffff_ffff) as usize;
+            let meas = &meas[i];
+            let c0 = s.confidence;
+            let c1 = c0 + meas.weight;
+            if meas.radius <= radius_growth * s.radius {
+                let (a, b) = (c0 / c1, meas.weight / c1);
+                for k in 0..3 {
+                    s.position[k] = a * s.position[k] + b * meas.p[k];
                 }
-                c.store(u64::MAX, Ordering::Relaxed);
-                let i = (key & 0xffff_ffff) as usize;
-                let meas = &meas[i];
-                let c0 = s.confidence;
-                let c1 = c0 + meas.weight;
-                if meas.radius <= radius_growth * s.radius {
-                    let (a, b) = (c0 / c1, meas.weight / c1);
-                    for k in 0..3 {
-                        s.position[k] = a * s.position[k] + b * meas.p[k];
+                let n = [
+                    a * s.normal[0] + b * meas.n[0],
+                    a * s.normal[1] + b * meas.n[1],
+                    a * s.normal[2] + b * meas.n[2],
+                ];
+                let len = dot(n, n).sqrt();
+                if len > 1e-6 {
+                    s.normal = [n[0] / len, n[1] / len, n[2] / len];
+                }
+                s.radius = a * s.radius + b * meas.radius;
+                if m.has_color {
+                    let col = m.colors[i];
+                    for (sc, &c) in s.color.iter_mut().zip(&col) {
+                        *sc = (a * *sc as f32 + b * c as f32 + 0.5) as u8;
                     }
-                    let n = [
-                        a * s.normal[0] + b * meas.n[0],
-                        a * s.normal[1] + b * meas.n[1],
-                        a * s.normal[2] + b * meas.n[2],
-                    ];
-                    let len = dot(n, n).sqrt();
-                    if len > 1e-6 {
-                        s.normal = [n[0] / len, n[1] / len, n[2] / len];
-                    }
-                    s.radius = a * s.radius + b * meas.radius;
-                    if m.has_color {
-                        let col = m.colors[i];
-                        for (sc, &c) in s.color.iter_mut().zip(&col) {
-                            *sc = (a * *sc as f32 + b * c as f32 + 0.5) as u8;
+                }
+            }
+            s.confidence = c1;
+            s.last_frame = frame;
+            let label = m.labels[i];
+            if label != NO_LABEL {
+                s.vote_label(label, meas.weight, cap);
+            }
+            1
+        };
+        let updated: usize = self.surfels[..claims.len()]
+            .par_chunks_mut(UPDATE_RUN)
+            .zip(claims.par_chunks(UPDATE_RUN))
+            .map(|(ss, cs)| {
+                let mut n = 0;
+                for (k, (s, c)) in ss.iter_mut().zip(cs).enumerate() {
+                    if let Some(ahead) = cs.get(k + PREFETCH_AHEAD) {
+                        let key = ahead.load(Ordering::Relaxed);
+                        if key != u64::MAX {
+                            prefetch(&meas[(key & 0xffff_ffff) as usize]);
                         }
                     }
+                    n += update(s, c);
                 }
-                s.confidence = c1;
-                s.last_frame = frame;
-                let label = m.labels[i];
-                if label != NO_LABEL {
-                    s.vote_label(label, meas.weight, cap);
-                }
-                1
+                n
             })
             .sum();
 
