@@ -89,6 +89,45 @@ impl FrameRequest {
     }
 }
 
+/// Where a sweep's frames come from: the simulator ([`SimSession`], the product's looks) or frames captured
+/// beforehand ([`RecordedFrames`], to time perception without the simulator's rendering beside it).
+pub trait FrameSource: Send {
+    /// Frame `index` with the head at (`pan`, `tilt`) rad, and its truth (scoring and oracle modes only).
+    fn capture(&mut self, index: u64, pan: f64, tilt: f64) -> anyhow::Result<(Frame, FrameTruth)>;
+}
+
+impl FrameSource for SimSession {
+    fn capture(&mut self, index: u64, pan: f64, tilt: f64) -> anyhow::Result<(Frame, FrameTruth)> {
+        Ok(SimSession::capture(self, index, pan, tilt))
+    }
+}
+
+/// Frames captured beforehand for a [`FrameRequest`] plan, handed out by index (copies).
+pub struct RecordedFrames {
+    plan: Vec<FrameRequest>,
+    frames: Vec<(Frame, FrameTruth)>,
+}
+
+impl RecordedFrames {
+    /// Captures every frame of `plan` from `source` now.
+    pub fn capture(source: &mut impl FrameSource, plan: &[FrameRequest]) -> anyhow::Result<Self> {
+        let frames =
+            plan.iter().map(|r| source.capture(r.index, r.pan, r.tilt)).collect::<anyhow::Result<_>>()?;
+        Ok(Self { plan: plan.to_vec(), frames })
+    }
+}
+
+impl FrameSource for RecordedFrames {
+    fn capture(&mut self, index: u64, pan: f64, tilt: f64) -> anyhow::Result<(Frame, FrameTruth)> {
+        let at = self
+            .plan
+            .iter()
+            .position(|r| *r == FrameRequest { index, pan, tilt })
+            .with_context(|| format!("no recorded frame {index} at pan {pan} rad, tilt {tilt} rad"))?;
+        Ok(self.frames[at].clone())
+    }
+}
+
 /// Wall time of each stage of one frame, milliseconds. Each stage is timed on its own; in a
 /// [`Schedule::Pipelined`] sweep the capture and segmentation of a frame ran beside the previous frame's SegICP,
 /// fusion and SegICP-DSR, so stages overlap, each is slowed by the other's use of the cores, and their sum is
@@ -196,13 +235,13 @@ impl Captured {
 }
 
 /// Captures `request` and labels it with `cnn` (none: the oracle's label image is used later).
-fn capture_and_label<B: Backend>(
-    session: &mut SimSession,
+fn capture_and_label<B: Backend, S: FrameSource>(
+    source: &mut S,
     cnn: Option<&mut CnnSegmenter<B>>,
     request: FrameRequest,
 ) -> anyhow::Result<Captured> {
     let t = Instant::now();
-    let (frame, truth) = session.capture(request.index, request.pan, request.tilt);
+    let (frame, truth) = source.capture(request.index, request.pan, request.tilt)?;
     let render_ms = ms(t);
     let t = Instant::now();
     let cnn_labels = match cnn {
@@ -221,6 +260,8 @@ pub struct Sweep {
     schedule: Schedule,
     /// The next frame, captured and labelled during the previous step (pipelined).
     pending: Option<Captured>,
+    /// Whether single-frame SegICP runs on each frame (off: SegICP-DSR only, as a robot would deploy it).
+    single_frame: bool,
     previous_single: Vec<Option<Isometry3<f64>>>,
     previous_fused: Vec<Option<Isometry3<f64>>>,
     frames: usize,
@@ -239,11 +280,19 @@ impl Sweep {
             params,
             schedule,
             pending: None,
+            single_frame: true,
             previous_single: vec![None; n],
             previous_fused: vec![None; n],
             frames: 0,
             last_t_world_camera: None,
         })
+    }
+
+    /// The same look without single-frame SegICP: each frame is only fused and registered on the map
+    /// (SegICP-DSR), as a robot that deploys SegICP-DSR would run it; [`SweepFrame::single`] stays empty.
+    pub fn without_single_frame(mut self) -> Self {
+        self.single_frame = false;
+        self
     }
 
     /// The latest SegICP estimates (world frame), one per model; `None` where the last frame found none.
@@ -277,9 +326,9 @@ impl Sweep {
     /// # Errors
     /// `i` is out of the plan; segmentation, fusion or the head kinematics fail; or the frame prepared in the
     /// previous step is not `plan[i]` (steps out of order).
-    pub fn step<B: Backend + Send>(
+    pub fn step<B: Backend + Send, S: FrameSource>(
         &mut self,
-        session: &mut SimSession,
+        session: &mut S,
         perceiver: &Perceiver,
         mut cnn: Option<&mut CnnSegmenter<B>>,
         plan: &[FrameRequest],
@@ -332,6 +381,10 @@ impl Sweep {
         c: &Captured,
     ) -> anyhow::Result<(Vec<ObjectEstimate>, [f64; 2], DsrStep)> {
         let labels = c.labels();
+        if !self.single_frame {
+            let dsr = self.fuse_and_register(perceiver, &c.frame, labels)?;
+            return Ok((Vec::new(), [0.0, 0.0], dsr));
+        }
         let t = Instant::now();
         let cloud = perceiver.frame_cloud(&c.frame, labels)?;
         let points_ms = ms(t);
@@ -413,6 +466,12 @@ mod tests {
 
     /// A short CNN-labelled sweep of the default scene in `schedule`; every frame's outcome.
     fn sweep(schedule: Schedule, frames: usize) -> Vec<Outcome> {
+        sweep_from(schedule, frames, false, true)
+    }
+
+    /// [`sweep`] from the simulator or from frames `recorded` beforehand, with or without `single_frame`
+    /// SegICP.
+    fn sweep_from(schedule: Schedule, frames: usize, recorded: bool, single_frame: bool) -> Vec<Outcome> {
         let scene = Scene::resolve("oil_change").unwrap();
         let mut session = SimSession::new(&scene, 3, true).unwrap();
         let mut cnn: CnnSegmenter<PureRustBackend> =
@@ -422,9 +481,28 @@ mod tests {
             Perceiver::with_camera(&camera, LabelSource::Cnn, session.inst.robot.t_world_base).unwrap();
         let plan = FrameRequest::plan(&session.head_poses(), 0, frames);
         let mut sweep = Sweep::new(&perceiver, sweep_fusion_params(), schedule).unwrap();
-        (0..frames)
+        if !single_frame {
+            sweep = sweep.without_single_frame();
+        }
+        if recorded {
+            let mut frames = RecordedFrames::capture(&mut session, &plan).unwrap();
+            run(&mut sweep, &mut frames, &perceiver, &mut cnn, &plan)
+        } else {
+            run(&mut sweep, &mut session, &perceiver, &mut cnn, &plan)
+        }
+    }
+
+    /// Every frame of `plan` through `sweep` from `source`; their outcomes.
+    fn run<S: FrameSource>(
+        sweep: &mut Sweep,
+        source: &mut S,
+        perceiver: &Perceiver,
+        cnn: &mut CnnSegmenter<PureRustBackend>,
+        plan: &[FrameRequest],
+    ) -> Vec<Outcome> {
+        (0..plan.len())
             .map(|i| {
-                let f = sweep.step(&mut session, &perceiver, Some(&mut cnn), &plan, i).unwrap();
+                let f = sweep.step(source, perceiver, Some(&mut *cnn), plan, i).unwrap();
                 assert_eq!(f.frame.index, i as u64);
                 outcome(&f)
             })
@@ -444,6 +522,19 @@ mod tests {
         for (k, (s, p)) in sequential.iter().zip(&pipelined).enumerate() {
             assert!(s == p, "frame {k}: pipelined differs from sequential");
         }
+    }
+
+    #[test]
+    fn segicp_dsr_alone_on_recorded_frames_gives_the_full_sweeps_map_estimates() {
+        let full = sweep(Schedule::Sequential, 3);
+        let alone = sweep_from(Schedule::Pipelined, 3, true, false);
+        for (k, (f, a)) in full.iter().zip(&alone).enumerate() {
+            // The full sweep's poses: SegICP's (3 objects), then SegICP-DSR's.
+            assert_eq!(a.1.len(), 3, "frame {k}: SegICP-DSR only");
+            assert!(f.1[3..] == a.1[..], "frame {k}: map estimates differ");
+            assert_eq!((&f.0, f.2), (&a.0, a.2), "frame {k}: labels or surfels differ");
+        }
+        assert!(alone[2].1.iter().any(|(pose, _)| pose.is_ok()), "no map estimate: {:?}", alone[2].1);
     }
 
     #[test]

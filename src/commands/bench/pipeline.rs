@@ -26,7 +26,9 @@ use sim::physics::{PhysicsParams, PhysicsWorld};
 
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CameraBelief, LabelSource, ObjectEstimate, Perceiver};
-use crate::pipeline::sweep::{sweep_fusion_params, FrameRequest, Schedule, StageTimes, Sweep};
+use crate::pipeline::sweep::{
+    sweep_fusion_params, FrameRequest, FrameSource, RecordedFrames, Schedule, StageTimes, Sweep,
+};
 
 /// Arguments of `dsr bench pipeline`.
 #[derive(Debug, Args)]
@@ -103,21 +105,59 @@ impl Cnn {
         }
     }
 
-    /// [`sweep`] sequential, then pipelined, on this engine.
+    /// [`sweep`] sequential, then pipelined, on this engine, from the simulator; then SegICP-DSR alone,
+    /// pipelined, on the same frames captured beforehand (the robot's loop: no simulator rendering, no
+    /// single-frame baseline beside it).
     fn sweeps(
         &mut self,
         scene: &Scene,
         seed: u64,
         perceiver: &Perceiver,
         frames: usize,
-    ) -> anyhow::Result<[Vec<BenchFrame>; 2]> {
-        let both = |cnn: &mut dyn FnMut(Schedule) -> anyhow::Result<Vec<BenchFrame>>| {
-            Ok([cnn(Schedule::Sequential)?, cnn(Schedule::Pipelined)?])
-        };
+    ) -> anyhow::Result<[Vec<BenchFrame>; 3]> {
+        let mut session = SimSession::new(scene, seed, true)?;
+        let plan = FrameRequest::plan(&session.head_poses(), 0, frames);
+        let mut recorded = RecordedFrames::capture(&mut session, &plan)?;
         match self {
-            Cnn::Rust(c) => both(&mut |s| sweep(c, scene, seed, perceiver, frames, s)),
+            Cnn::Rust(c) => Ok([
+                sweep(
+                    c,
+                    &mut SimSession::new(scene, seed, true)?,
+                    perceiver,
+                    &plan,
+                    Schedule::Sequential,
+                    true,
+                )?,
+                sweep(
+                    c,
+                    &mut SimSession::new(scene, seed, true)?,
+                    perceiver,
+                    &plan,
+                    Schedule::Pipelined,
+                    true,
+                )?,
+                sweep(c, &mut recorded, perceiver, &plan, Schedule::Pipelined, false)?,
+            ]),
             #[cfg(feature = "ort")]
-            Cnn::Ort(c) => both(&mut |s| sweep(c, scene, seed, perceiver, frames, s)),
+            Cnn::Ort(c) => Ok([
+                sweep(
+                    c,
+                    &mut SimSession::new(scene, seed, true)?,
+                    perceiver,
+                    &plan,
+                    Schedule::Sequential,
+                    true,
+                )?,
+                sweep(
+                    c,
+                    &mut SimSession::new(scene, seed, true)?,
+                    perceiver,
+                    &plan,
+                    Schedule::Pipelined,
+                    true,
+                )?,
+                sweep(c, &mut recorded, perceiver, &plan, Schedule::Pipelined, false)?,
+            ]),
         }
     }
 }
@@ -164,6 +204,15 @@ pub struct PipelineBench {
     /// Whether the pipelined run gave every frame the same estimates (SegICP and SegICP-DSR, every object) as
     /// the sequential one, bit for bit.
     pub pipelined_same_estimates: bool,
+    /// Median wall time per frame of the SegICP-DSR loop alone, pipelined, on the same frames captured
+    /// beforehand (the robot's loop: the next frame's segmentation beside this frame's fusion, map extraction
+    /// and registration; no rendering, no single-frame SegICP), ms. Its rate is the loop's throughput;
+    /// `dsr_loop_ms` is each frame's latency.
+    pub dsr_loop_pipelined_ms: f64,
+    /// 1000 / `dsr_loop_pipelined_ms`.
+    pub dsr_loop_pipelined_hz: f64,
+    /// Whether that run's map estimates equal the sequential sweep's, bit for bit.
+    pub dsr_loop_pipelined_same_estimates: bool,
     /// Median wall time of single-frame SegICP per frame (crop + register, all tracked objects, warm-started
     /// from the previous frame), ms.
     pub segicp_loop_ms: f64,
@@ -212,23 +261,24 @@ struct BenchFrame {
     estimates: Vec<Option<Isometry3<f64>>>,
 }
 
-/// The product's sweep (`pipeline::sweep`) over the first `frames` head poses of `scene` with `seed`, from a
-/// fresh session and map, in `schedule`.
-fn sweep<B: Backend + Send>(
+/// The product's sweep (`pipeline::sweep`) over `plan` from `source`, with a fresh map, in `schedule`, with or
+/// without single-frame SegICP beside SegICP-DSR.
+fn sweep<B: Backend + Send, S: FrameSource>(
     cnn: &mut CnnSegmenter<B>,
-    scene: &Scene,
-    seed: u64,
+    source: &mut S,
     perceiver: &Perceiver,
-    frames: usize,
+    plan: &[FrameRequest],
     schedule: Schedule,
+    single_frame: bool,
 ) -> anyhow::Result<Vec<BenchFrame>> {
-    let mut session = SimSession::new(scene, seed, true)?;
-    let plan = FrameRequest::plan(&session.head_poses(), 0, frames);
     // The same fusion settings as the robot's looks (demo, experiments).
     let mut sweep = Sweep::new(perceiver, sweep_fusion_params(), schedule)?;
-    (0..frames)
+    if !single_frame {
+        sweep = sweep.without_single_frame();
+    }
+    (0..plan.len())
         .map(|i| {
-            let f = sweep.step(&mut session, perceiver, Some(&mut *cnn), &plan, i)?;
+            let f = sweep.step(source, perceiver, Some(&mut *cnn), plan, i)?;
             let estimates =
                 f.single.iter().chain(&f.fused).map(|e| e.t_world_object.as_ref().ok().copied()).collect();
             Ok(BenchFrame {
@@ -262,7 +312,7 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         "crop (map)",
         "ICP (map)",
     ];
-    let [sequential, pipelined] = cnn.sweeps(&scene, args.seed, &perceiver, args.frames)?;
+    let [sequential, pipelined, dsr_pipelined] = cnn.sweeps(&scene, args.seed, &perceiver, args.frames)?;
     // The first frame is a warm-up: page faults, thread pool, an empty map.
     let mut t: Vec<Vec<f64>> = vec![vec![]; names.len()];
     for f in &sequential[1..] {
@@ -287,6 +337,13 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
     let sweep_pipelined = per_frame(&pipelined, |t| t.frame_ms);
     let same = sequential.len() == pipelined.len()
         && sequential.iter().zip(&pipelined).all(|(a, b)| a.estimates == b.estimates);
+    // SegICP-DSR alone gives the sequential sweep's map estimates (the last `n_obj` of each frame's).
+    let dsr_loop_pipelined = per_frame(&dsr_pipelined, |t| t.frame_ms);
+    let dsr_same = sequential.len() == dsr_pipelined.len()
+        && sequential
+            .iter()
+            .zip(&dsr_pipelined)
+            .all(|(a, b)| a.estimates[a.estimates.len().saturating_sub(n_obj)..] == b.estimates[..]);
     let mut stages: Vec<Stage> = names
         .iter()
         .zip(&t)
@@ -344,6 +401,9 @@ pub fn bench(args: &PipelineBenchArgs) -> anyhow::Result<PipelineBench> {
         sweep_pipelined_ms: median(sweep_pipelined.clone()),
         sweep_pipelined_hz: 1e3 / median(sweep_pipelined).max(1e-9),
         pipelined_same_estimates: same,
+        dsr_loop_pipelined_ms: median(dsr_loop_pipelined.clone()),
+        dsr_loop_pipelined_hz: 1e3 / median(dsr_loop_pipelined).max(1e-9),
+        dsr_loop_pipelined_same_estimates: dsr_same,
         segicp_loop_ms: median(segicp_loop),
         dominant_stage: dominant,
         dominant_share: share,
@@ -388,6 +448,15 @@ pub fn run(args: &PipelineBenchArgs) -> anyhow::Result<()> {
         b.sweep_pipelined_hz,
         b.sweep_pipelined_ms / b.sweep_sequential_ms.max(1e-9),
         if b.pipelined_same_estimates { "yes" } else { "NO" }
+    );
+    println!(
+        "SegICP-DSR loop alone, pipelined (next frame's segmentation beside this frame's fuse + map extract + \
+         register; frames captured beforehand, no single-frame SegICP): {:.1} ms = {:.2} Hz throughput (bar: \
+         10 Hz) — {}; same map estimates as sequential: {}",
+        b.dsr_loop_pipelined_ms,
+        b.dsr_loop_pipelined_hz,
+        if b.dsr_loop_pipelined_hz >= 10.0 { "MET" } else { "NOT met" },
+        if b.dsr_loop_pipelined_same_estimates { "yes" } else { "NO" }
     );
     println!(
         "single-frame SegICP (depth to points + crop + register, all objects, warm-started): {:.1} ms/frame",
