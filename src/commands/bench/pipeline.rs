@@ -115,51 +115,33 @@ impl Cnn {
         perceiver: &Perceiver,
         frames: usize,
     ) -> anyhow::Result<[Vec<BenchFrame>; 3]> {
-        let mut session = SimSession::new(scene, seed, true)?;
-        let plan = FrameRequest::plan(&session.head_poses(), 0, frames);
-        let mut recorded = RecordedFrames::capture(&mut session, &plan)?;
         match self {
-            Cnn::Rust(c) => Ok([
-                sweep(
-                    c,
-                    &mut SimSession::new(scene, seed, true)?,
-                    perceiver,
-                    &plan,
-                    Schedule::Sequential,
-                    true,
-                )?,
-                sweep(
-                    c,
-                    &mut SimSession::new(scene, seed, true)?,
-                    perceiver,
-                    &plan,
-                    Schedule::Pipelined,
-                    true,
-                )?,
-                sweep(c, &mut recorded, perceiver, &plan, Schedule::Pipelined, false)?,
-            ]),
+            Cnn::Rust(c) => three_sweeps(c, scene, seed, perceiver, frames),
             #[cfg(feature = "ort")]
-            Cnn::Ort(c) => Ok([
-                sweep(
-                    c,
-                    &mut SimSession::new(scene, seed, true)?,
-                    perceiver,
-                    &plan,
-                    Schedule::Sequential,
-                    true,
-                )?,
-                sweep(
-                    c,
-                    &mut SimSession::new(scene, seed, true)?,
-                    perceiver,
-                    &plan,
-                    Schedule::Pipelined,
-                    true,
-                )?,
-                sweep(c, &mut recorded, perceiver, &plan, Schedule::Pipelined, false)?,
-            ]),
+            Cnn::Ort(c) => three_sweeps(c, scene, seed, perceiver, frames),
         }
     }
+}
+
+/// [`Cnn::sweeps`] on one engine.
+fn three_sweeps<B: Backend + Send>(
+    cnn: &mut CnnSegmenter<B>,
+    scene: &Scene,
+    seed: u64,
+    perceiver: &Perceiver,
+    frames: usize,
+) -> anyhow::Result<[Vec<BenchFrame>; 3]> {
+    let mut session = SimSession::new(scene, seed, true)?;
+    let plan = FrameRequest::plan(&session.head_poses(), 0, frames);
+    let mut recorded = RecordedFrames::capture(&mut session, &plan)?;
+    let mut from_sim = |schedule| {
+        let mut session = SimSession::new(scene, seed, true)?;
+        sweep(cnn, &mut session, perceiver, &plan, schedule, true)
+    };
+    let sequential = from_sim(Schedule::Sequential)?;
+    let pipelined = from_sim(Schedule::Pipelined)?;
+    let alone = sweep(cnn, &mut recorded, perceiver, &plan, Schedule::Pipelined, false)?;
+    Ok([sequential, pipelined, alone])
 }
 
 /// One stage's timing.
