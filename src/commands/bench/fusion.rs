@@ -10,6 +10,7 @@ use perception::fusion::{FusionParams, InitMode, SensorSetup, TrackingMode};
 use scenes::Scene;
 use serde::Serialize;
 
+use super::median;
 use crate::commands::render::FRAME_PERIOD_S;
 use crate::pipeline::capture::SimSession;
 
@@ -71,96 +72,103 @@ pub struct FusionBenchArgs {
 /// The issue's anchor: Open3D's (legacy, scalable) TSDF integration of one 640x480 frame takes 11-16 ms here.
 const TSDF_ANCHOR_MS: [f64; 2] = [11.0, 16.0];
 
+/// One of our configurations in a side-by-side round: its frame median and its ratio to the TSDF integration.
+#[derive(Debug, Serialize)]
+struct PeerOurs {
+    config: String,
+    frame_ms: f64,
+    ratio: f64,
+}
+
 /// Our frame medians per mode against the peer's TSDF integration median, one round.
 #[derive(Debug, Serialize)]
 struct PeerRound {
     tsdf_integrate_ms: f64,
-    /// (configuration, our frame median ms, ratio to the TSDF integration).
-    ours: Vec<(String, f64, f64)>,
+    ours: Vec<PeerOurs>,
+}
+
+/// Per configuration: the median ratio over the rounds and the frame time it implies at the anchor.
+#[derive(Debug, Serialize)]
+struct PeerSummary {
+    config: String,
+    median_ratio: f64,
+    implied_frame_ms_at_anchor: [f64; 2],
+}
+
+/// The side-by-side rounds with the peers' TSDF bench.
+#[derive(Debug, Serialize)]
+struct PeerAnchor {
+    script: &'static str,
+    open3d: String,
+    anchor_ms: [f64; 2],
+    rounds: Vec<PeerRound>,
+    summary: Vec<PeerSummary>,
 }
 
 /// Alternates the peers' `bench_tsdf.py` with our modes on the same sequence (no padded map sizes, no
 /// surface score), `rounds` times.
-fn peer_rounds(seq: &BenchSequence, opts: &BenchOptions, rounds: usize) -> anyhow::Result<serde_json::Value> {
+fn peer_rounds(seq: &BenchSequence, opts: &BenchOptions, rounds: usize) -> anyhow::Result<PeerAnchor> {
     let (python, dir) = super::peers::find("bench_tsdf.py", None, None).context(
         "--peer: no peers found (bench_tsdf.py in ../shared/peers and a python with open3d: $PEERS_HOME/.venv or \
          ~/.cache/segicp-peers/.venv from ../shared/peers/setup.sh)",
     )?;
     let opts = BenchOptions { padded_sizes: Vec::new(), ..opts.clone() };
     let mut out = Vec::new();
-    let mut version = serde_json::Value::Null;
+    let mut open3d = String::new();
     for _ in 0..rounds.max(1) {
-        let peer = super::peers::run_script(&python, &dir, "bench_tsdf.py")?;
-        version = peer["open3d"].clone();
+        let peer = super::peers::run_script::<&str>(&python, &dir, "bench_tsdf.py", &[])?;
+        open3d = peer["open3d"].as_str().unwrap_or("?").to_string();
         let tsdf = peer["legacy_scalable_tsdf"]["integrate"]["median_ms"]
             .as_f64()
             .context("bench_tsdf.py: no legacy_scalable_tsdf.integrate.median_ms in its JSON")?;
         let runs = run_bench(seq, &opts, None)?;
-        let ours =
-            runs.iter().map(|r| (r.config.clone(), r.frame_median_ms, r.frame_median_ms / tsdf)).collect();
-        out.push(PeerRound { tsdf_integrate_ms: tsdf, ours });
-    }
-    // Median ratio per configuration over the rounds, and the frame time it implies at the anchor.
-    let configs: Vec<String> =
-        out.first().map(|r| r.ours.iter().map(|o| o.0.clone()).collect()).unwrap_or_default();
-    let summary: Vec<serde_json::Value> = configs
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let mut ratios: Vec<f64> = out.iter().map(|r| r.ours[i].2).collect();
-            ratios.sort_by(f64::total_cmp);
-            let n = ratios.len();
-            let m = 0.5 * (ratios[(n - 1) / 2] + ratios[n / 2]);
-            serde_json::json!({
-                "config": c,
-                "median_ratio": m,
-                "implied_frame_ms_at_anchor": [m * TSDF_ANCHOR_MS[0], m * TSDF_ANCHOR_MS[1]],
-            })
-        })
-        .collect();
-    Ok(serde_json::json!({
-        "script": "bench_tsdf.py (legacy ScalableTSDFVolume integrate, median of 50 frames)",
-        "open3d": version,
-        "anchor_ms": TSDF_ANCHOR_MS,
-        "rounds": out,
-        "summary": summary,
-    }))
-}
-
-fn print_peer(p: &serde_json::Value) {
-    println!(
-        "\nside by side with the peers' Open3D {} TSDF integration ({}):",
-        p["open3d"].as_str().unwrap_or("?"),
-        p["script"].as_str().unwrap_or("?")
-    );
-    for (i, r) in p["rounds"].as_array().into_iter().flatten().enumerate() {
-        let ours: Vec<String> = r["ours"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .map(|o| {
-                format!(
-                    "{} {:.1} ms ({:.2}x)",
-                    o[0].as_str().unwrap_or("?"),
-                    o[1].as_f64().unwrap_or(f64::NAN),
-                    o[2].as_f64().unwrap_or(f64::NAN)
-                )
+        let ours = runs
+            .iter()
+            .map(|r| PeerOurs {
+                config: r.config.clone(),
+                frame_ms: r.frame_median_ms,
+                ratio: r.frame_median_ms / tsdf,
             })
             .collect();
-        println!(
-            "round {}: TSDF integrate {:.1} ms; ours {}",
-            i + 1,
-            r["tsdf_integrate_ms"].as_f64().unwrap_or(f64::NAN),
-            ours.join(", ")
-        );
+        out.push(PeerRound { tsdf_integrate_ms: tsdf, ours });
     }
-    for s in p["summary"].as_array().into_iter().flatten() {
-        let m = s["median_ratio"].as_f64().unwrap_or(f64::NAN);
-        let (lo, hi) = (m * TSDF_ANCHOR_MS[0], m * TSDF_ANCHOR_MS[1]);
+    let configs: Vec<String> =
+        out.first().map(|r| r.ours.iter().map(|o| o.config.clone()).collect()).unwrap_or_default();
+    let summary = configs
+        .into_iter()
+        .enumerate()
+        .map(|(i, config)| {
+            let m = median(out.iter().map(|r| r.ours[i].ratio).collect());
+            PeerSummary {
+                config,
+                median_ratio: m,
+                implied_frame_ms_at_anchor: [m * TSDF_ANCHOR_MS[0], m * TSDF_ANCHOR_MS[1]],
+            }
+        })
+        .collect();
+    Ok(PeerAnchor {
+        script: "bench_tsdf.py (legacy ScalableTSDFVolume integrate, median of 50 frames)",
+        open3d,
+        anchor_ms: TSDF_ANCHOR_MS,
+        rounds: out,
+        summary,
+    })
+}
+
+fn print_peer(p: &PeerAnchor) {
+    println!("\nside by side with the peers' Open3D {} TSDF integration ({}):", p.open3d, p.script);
+    for (i, r) in p.rounds.iter().enumerate() {
+        let ours: Vec<String> =
+            r.ours.iter().map(|o| format!("{} {:.1} ms ({:.2}x)", o.config, o.frame_ms, o.ratio)).collect();
+        println!("round {}: TSDF integrate {:.1} ms; ours {}", i + 1, r.tsdf_integrate_ms, ours.join(", "));
+    }
+    for s in &p.summary {
+        let [lo, hi] = s.implied_frame_ms_at_anchor;
         println!(
-            "{}: median ratio {m:.2}; at the issue's anchor ({:.0}-{:.0} ms per TSDF frame here) a frame would take \
+            "{}: median ratio {:.2}; at the issue's anchor ({:.0}-{:.0} ms per TSDF frame here) a frame would take \
              {lo:.1}-{hi:.1} ms, {:.1}-{:.1} Hz (bar: 30 Hz)",
-            s["config"].as_str().unwrap_or("?"),
+            s.config,
+            s.median_ratio,
             TSDF_ANCHOR_MS[0],
             TSDF_ANCHOR_MS[1],
             1e3 / hi,
@@ -178,7 +186,7 @@ struct Report<'a> {
     runs: &'a [perception::fusion::bench::BenchRun],
     /// The side-by-side rounds with the peers' TSDF bench (`--peer`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    peer_anchor: Option<&'a serde_json::Value>,
+    peer_anchor: Option<&'a PeerAnchor>,
 }
 
 /// Renders the sequence: the true Kinect1 of the scene's session, oracle labels, the true head poses as

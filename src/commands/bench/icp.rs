@@ -9,8 +9,8 @@
 //!   very same clouds (exported as PLY), run alternately with ours round after round, and the median of the
 //!   per-round ratios.
 
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -27,6 +27,7 @@ use perception::registration::{pose_error, ObjectModel, PoseEstimate, SegIcp, St
 use scenes::{ObjectKind, Scene};
 use serde::Serialize;
 
+use super::median;
 use crate::pipeline::capture::SimSession;
 
 /// Arguments of `dsr bench icp`.
@@ -170,19 +171,6 @@ pub struct IcpBenchReport {
     pub open3d_version: Option<String>,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// SegICP on `n` rendered frames of the default scene's head sweep, cold and warm-started, alternating which
 /// runs first from frame to frame.
 pub fn rendered_sequence(n: usize, seed: u64) -> anyhow::Result<SequenceReport> {
@@ -321,7 +309,6 @@ fn side_by_side(
         None => std::env::temp_dir().join(format!("dsr-bench-icp-{}", std::process::id())),
     };
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let script = script_dir.join("icp_on_ply.py");
     let mut rows = Vec::new();
     let mut version = None;
     for (name, methods) in ICP_CASES {
@@ -346,22 +333,21 @@ fn side_by_side(
                 }
                 ours[k].push(median(t));
             }
-            let out = Command::new(python)
-                .arg(&script)
-                .arg(&files.source)
-                .arg(&files.target)
-                .arg("--init")
-                .arg(&files.init)
-                .args(["--max-dist", "0.02", "--iters", "50", "--repeat", &args.repeat.max(1).to_string()])
-                .output()
-                .with_context(|| format!("running {} {}", python.display(), script.display()))?;
-            anyhow::ensure!(
-                out.status.success(),
-                "icp_on_ply.py failed on {name}: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-            let v: serde_json::Value = serde_json::from_slice(&out.stdout)
-                .with_context(|| format!("parsing icp_on_ply.py output for {name}"))?;
+            let repeat = args.repeat.max(1).to_string();
+            let peer_args: [&OsStr; 10] = [
+                files.source.as_os_str(),
+                files.target.as_os_str(),
+                "--init".as_ref(),
+                files.init.as_os_str(),
+                "--max-dist".as_ref(),
+                "0.02".as_ref(),
+                "--iters".as_ref(),
+                "50".as_ref(),
+                "--repeat".as_ref(),
+                repeat.as_ref(),
+            ];
+            let v = super::peers::run_script(python, script_dir, "icp_on_ply.py", &peer_args)
+                .with_context(|| format!("Open3D on {name}"))?;
             version = v["open3d"].as_str().map(str::to_string);
             // The script estimates the target's normals once when the PLY has none; point-to-plane needs them,
             // so its time counts them (ours estimates them inside `register_case`).

@@ -26,7 +26,7 @@ pub struct IkBenchArgs {
 /// Drake's peer bench (`bench_diffik.py`), when the peers and their venv are there.
 fn drake_peer() -> Option<Value> {
     let (python, dir) = super::peers::find("bench_diffik.py", None, None)?;
-    super::peers::run_script(&python, &dir, "bench_diffik.py").ok()
+    super::peers::run_script::<&str>(&python, &dir, "bench_diffik.py", &[]).ok()
 }
 
 /// Runs `dsr bench ik`.

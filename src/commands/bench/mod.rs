@@ -55,3 +55,17 @@ fn run_one(args: &BenchArgs) -> anyhow::Result<()> {
         BenchWhat::Physics(a) => physics::run(a),
     }
 }
+
+/// Median of `v` (mean of the two middle values for an even count); 0 for none. Shared by the benches.
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}

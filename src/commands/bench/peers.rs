@@ -1,6 +1,7 @@
 //! Finding the peers (`../shared/peers`: scripts that time Open3D, Drake, MuJoCo on this machine) and running
 //! one of their scripts, for the benchmarks that measure a peer beside our code.
 
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -36,26 +37,32 @@ pub fn find(script: &str, dir: Option<&Path>, python: Option<&Path>) -> Option<(
     Some((python, dir))
 }
 
-/// Runs a peer bench script (which prints one JSON line on stdout) in the peers' folder and parses its last
-/// stdout line.
-pub fn run_script(python: &Path, dir: &Path, script: &str) -> anyhow::Result<serde_json::Value> {
+/// Runs the peer script `script` of folder `dir` with `args` and parses the JSON line it prints (its last
+/// stdout line that starts with `{`). The scripts find their own files from their path, so the working
+/// directory stays the caller's (relative paths in `args` keep their meaning).
+pub fn run_script<S: AsRef<OsStr>>(
+    python: &Path,
+    dir: &Path,
+    script: &str,
+    args: &[S],
+) -> anyhow::Result<serde_json::Value> {
+    let path = dir.join(script);
     let out = Command::new(python)
-        .arg(script)
-        .current_dir(dir)
+        .arg(&path)
+        .args(args)
         .output()
-        .with_context(|| format!("running {} {script} in {}", python.display(), dir.display()))?;
-    if !out.status.success() {
-        anyhow::bail!(
-            "{script} failed ({}): {}",
-            out.status,
-            String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")
-        );
-    }
+        .with_context(|| format!("running {} {}", python.display(), path.display()))?;
+    anyhow::ensure!(
+        out.status.success(),
+        "{script} failed ({}): {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr).trim_end()
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     let line = text
         .lines()
         .rev()
         .find(|l| l.trim_start().starts_with('{'))
-        .context(format!("{script} printed no JSON line on stdout"))?;
-    serde_json::from_str(line).with_context(|| format!("{script}'s JSON line"))
+        .with_context(|| format!("{script} printed no JSON line on stdout"))?;
+    serde_json::from_str(line).with_context(|| format!("parsing {script}'s JSON line"))
 }

@@ -6,6 +6,8 @@ use clap::{Args, ValueEnum};
 use sim::physics::setup::world_from_scene;
 use sim::physics::{bench, PhysicsParams, PhysicsWorld, RobotModel};
 
+use super::median;
+
 /// How the robot's joints are built in rapier (`sim::physics::RobotModel`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum RobotModelChoice {
@@ -78,24 +80,35 @@ struct PeerRound {
     ratio: f64,
 }
 
+/// The side-by-side rounds with the peers' MuJoCo capsule arm and what their median ratio implies.
+#[derive(Debug, serde::Serialize)]
+struct PeerAnchor {
+    script: &'static str,
+    mujoco: String,
+    rounds: Vec<PeerRound>,
+    median_ratio: f64,
+    anchor_us: [f64; 2],
+    implied_us_at_anchor: [f64; 2],
+}
+
 /// Alternates our measurement (a fresh world each round) with the peers' `bench_mujoco.py` (euler, one
 /// `nstep` call per run).
 fn peer_rounds(
     args: &PhysicsBenchArgs,
     spec: &sim::physics::WorldSpec,
     params: &PhysicsParams,
-) -> anyhow::Result<serde_json::Value> {
+) -> anyhow::Result<PeerAnchor> {
     let (python, dir) = super::peers::find("bench_mujoco.py", None, None).context(
         "--peer: no peers found (bench_mujoco.py in ../shared/peers and a python with mujoco: $PEERS_HOME/.venv or \
          ~/.cache/segicp-peers/.venv from ../shared/peers/setup.sh)",
     )?;
     let mut rounds = Vec::new();
-    let mut version = serde_json::Value::Null;
+    let mut mujoco = String::new();
     for _ in 0..args.peer_rounds.max(1) {
         let mut world = PhysicsWorld::new(spec, params.clone())?;
         let ours = bench::measure(&mut world, args.steps, args.repeats)?;
-        let peer = super::peers::run_script(&python, &dir, "bench_mujoco.py")?;
-        version = peer["mujoco"].clone();
+        let peer = super::peers::run_script::<&str>(&python, &dir, "bench_mujoco.py", &[])?;
+        mujoco = peer["mujoco"].as_str().unwrap_or("?").to_string();
         let anchor = peer["euler"]["nstep"]["us_per_step_median"]
             .as_f64()
             .context("bench_mujoco.py: no euler.nstep.us_per_step_median in its JSON")?;
@@ -105,18 +118,15 @@ fn peer_rounds(
             ratio: ours.us_per_step / anchor,
         });
     }
-    let mut ratios: Vec<f64> = rounds.iter().map(|r| r.ratio).collect();
-    ratios.sort_by(f64::total_cmp);
-    let n = ratios.len();
-    let median = 0.5 * (ratios[(n - 1) / 2] + ratios[n / 2]);
-    Ok(serde_json::json!({
-        "script": "bench_mujoco.py (euler, nstep)",
-        "mujoco": version,
-        "rounds": rounds,
-        "median_ratio": median,
-        "anchor_us": ANCHOR_US,
-        "implied_us_at_anchor": [median * ANCHOR_US[0], median * ANCHOR_US[1]],
-    }))
+    let m = median(rounds.iter().map(|r| r.ratio).collect());
+    Ok(PeerAnchor {
+        script: "bench_mujoco.py (euler, nstep)",
+        mujoco,
+        rounds,
+        median_ratio: m,
+        anchor_us: ANCHOR_US,
+        implied_us_at_anchor: [m * ANCHOR_US[0], m * ANCHOR_US[1]],
+    })
 }
 
 /// Runs the benchmark.
@@ -154,7 +164,7 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
                 obj.insert("rapier_over_mujoco".into(), serde_json::json!(ratio));
             }
             if let Some(p) = &peer {
-                obj.insert("peer_anchor".into(), p.clone());
+                obj.insert("peer_anchor".into(), serde_json::to_value(p)?);
             }
         }
         println!("{out}");
@@ -185,31 +195,20 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
         println!("rapier / mujoco real-time factor: {ratio:.2}");
     }
     if let Some(p) = &peer {
-        println!(
-            "side by side with the peers' MuJoCo {} capsule arm ({}):",
-            p["mujoco"].as_str().unwrap_or("?"),
-            p["script"].as_str().unwrap_or("?")
-        );
+        println!("side by side with the peers' MuJoCo {} capsule arm ({}):", p.mujoco, p.script);
         println!("{:>6} {:>16} {:>22} {:>8}", "round", "rapier us/step", "MuJoCo anchor us/step", "ratio");
-        for (i, r) in p["rounds"].as_array().into_iter().flatten().enumerate() {
-            println!(
-                "{:>6} {:>16.1} {:>22.2} {:>8.2}",
-                i + 1,
-                r["rapier_us"].as_f64().unwrap_or(f64::NAN),
-                r["mujoco_anchor_us"].as_f64().unwrap_or(f64::NAN),
-                r["ratio"].as_f64().unwrap_or(f64::NAN)
-            );
+        for (i, r) in p.rounds.iter().enumerate() {
+            println!("{:>6} {:>16.1} {:>22.2} {:>8.2}", i + 1, r.rapier_us, r.mujoco_anchor_us, r.ratio);
         }
-        let m = p["median_ratio"].as_f64().unwrap_or(f64::NAN);
+        let [lo, hi] = p.implied_us_at_anchor;
         println!(
-            "median ratio {m:.2}: at the issue's anchor ({:.0}-{:.0} us per MuJoCo step here) the scene's step \
-             would be {:.1}-{:.1} us, {:.0}-{:.0}x real time (bar: 50x, 20 us)",
+            "median ratio {:.2}: at the issue's anchor ({:.0}-{:.0} us per MuJoCo step here) the scene's step \
+             would be {lo:.1}-{hi:.1} us, {:.0}-{:.0}x real time (bar: 50x, 20 us)",
+            p.median_ratio,
             ANCHOR_US[0],
             ANCHOR_US[1],
-            m * ANCHOR_US[0],
-            m * ANCHOR_US[1],
-            1e3 / (m * ANCHOR_US[1]),
-            1e3 / (m * ANCHOR_US[0])
+            1e3 / hi,
+            1e3 / lo
         );
     }
     Ok(())

@@ -24,6 +24,7 @@ use serde::Serialize;
 use sim::physics::setup::world_from_scene;
 use sim::physics::{PhysicsParams, PhysicsWorld};
 
+use super::median;
 use crate::pipeline::capture::SimSession;
 use crate::pipeline::estimate::{CameraBelief, LabelSource, ObjectEstimate, Perceiver};
 use crate::pipeline::sweep::{
@@ -202,19 +203,6 @@ pub struct PipelineBench {
     pub dominant_stage: String,
     /// Its share of the loop (0..1).
     pub dominant_share: f64,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
 }
 
 fn ms_since(t0: Instant) -> f64 {
