@@ -234,14 +234,7 @@ fn carry(params: PhysicsParams) -> Carry {
     eprintln!("above the port: yaw {:.0} deg, q {q_above:.3?}", yaw.to_degrees());
 
     let t_world_tcp0 = fk_tcp(&system, &Q_PARKED);
-    let (t_world_funnel, travel) = funnel_held_at(&t_world_tcp0);
-    let objects = vec![
-        object_of_kind("table", &ObjectKind::Table, t_world_table()),
-        object_of_kind("engine", &ObjectKind::Engine, t_world_engine()),
-        object_of_kind("funnel", &ObjectKind::Funnel, t_world_funnel),
-    ];
-    let mut spec = system_world(&system, Isometry3::identity(), HEAD, &Q_PARKED, objects).unwrap();
-    open_pads_around(&mut spec, travel, 0.0).unwrap();
+    let spec = funnel_in_hand_world(&system, &Q_PARKED, &t_world_tcp0, funnel_held_at);
     let mut w = PhysicsWorld::new(&spec, params).unwrap();
     let clearance = hand_clearance(&w, "funnel").unwrap();
     assert!(clearance.other_m > 0.0, "{clearance:?}");

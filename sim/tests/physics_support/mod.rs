@@ -266,15 +266,28 @@ pub fn funnel_insertion_start(
     let t_world_tcp = fk_tcp(&system, &q0);
     let ik_err = (t_world_tcp.translation.vector - above.translation.vector).norm();
     assert!(ik_err < 1e-5, "IK for the start pose is {:.2} mm off (q {q0:?})", ik_err * 1e3);
-    let (t_world_funnel, travel) = place(&t_world_tcp);
+    let spec = funnel_in_hand_world(&system, &q0, &t_world_tcp, place);
+    FunnelInsertionStart { spec, q0, t_world_tcp, above }
+}
+
+/// The funnel tests' world: the robot at `q` (tcp at `t_world_tcp`), the table, the engine and the funnel put
+/// in the hand by `place` (given the tcp pose: the funnel's world pose and the finger travel, m), the pads
+/// opened to that travel.
+pub fn funnel_in_hand_world(
+    system: &SystemModel,
+    q: &[f64; 7],
+    t_world_tcp: &Isometry3<f64>,
+    place: impl Fn(&Isometry3<f64>) -> (Isometry3<f64>, f64),
+) -> WorldSpec {
+    let (t_world_funnel, travel) = place(t_world_tcp);
     let objects = vec![
         object_of_kind("table", &ObjectKind::Table, t_world_table()),
         object_of_kind("engine", &ObjectKind::Engine, t_world_engine()),
         object_of_kind("funnel", &ObjectKind::Funnel, t_world_funnel),
     ];
-    let mut spec = system_world(&system, Isometry3::identity(), HEAD, &q0, objects).unwrap();
+    let mut spec = system_world(system, Isometry3::identity(), HEAD, q, objects).unwrap();
     open_pads_around(&mut spec, travel, 0.0).unwrap();
-    FunnelInsertionStart { spec, q0, t_world_tcp, above }
+    spec
 }
 
 /// The grasp before an insertion: the pads close at `q0` and the arm holds still for 0.3 s (the trials'
