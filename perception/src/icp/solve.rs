@@ -690,16 +690,21 @@ mod tests {
         assert!(r.inlier_rmse_m < 0.003);
     }
 
-    #[test]
-    fn point_to_point_recovers_a_known_pose() {
-        let (src, tgt, truth) = setup(0.0005);
-        let params = IcpParams {
-            method: IcpMethod::PointToPoint,
+    /// Plain ICP of `method` for the synthetic pose tests: 3 cm gate, up to 100 iterations, no robust kernel.
+    fn unweighted(method: IcpMethod) -> IcpParams {
+        IcpParams {
+            method,
             max_correspondence_m: 0.03,
             max_iterations: 100,
             robust: RobustKernel::None,
             ..Default::default()
-        };
+        }
+    }
+
+    #[test]
+    fn point_to_point_recovers_a_known_pose() {
+        let (src, tgt, truth) = setup(0.0005);
+        let params = unweighted(IcpMethod::PointToPoint);
         let r = icp(&src, &tgt, &Isometry3::identity(), &params).unwrap();
         let (mm, deg) = err(&r.t_target_source, &truth);
         assert!(mm < 2.0 && deg < 0.5, "error {mm:.3} mm {deg:.3} deg after {} iterations", r.iterations);
@@ -709,13 +714,7 @@ mod tests {
     fn a_coarse_start_ends_at_the_exact_runs_pose() {
         let (src, tgt, truth) = setup(0.001);
         for method in [IcpMethod::PointToPlane, IcpMethod::PointToPoint] {
-            let exact = IcpParams {
-                method,
-                max_correspondence_m: 0.03,
-                max_iterations: 100,
-                robust: RobustKernel::None,
-                ..Default::default()
-            };
+            let exact = unweighted(method);
             let coarse = IcpParams { approximate_until_step_m: 0.002, ..exact };
             let a = icp(&src, &tgt, &Isometry3::identity(), &exact).unwrap();
             let b = icp(&src, &tgt, &Isometry3::identity(), &coarse).unwrap();
@@ -738,13 +737,7 @@ mod tests {
     #[test]
     fn anderson_acceleration_converges_point_to_point_in_fewer_iterations() {
         let (src, tgt, truth) = setup(0.0005);
-        let plain = IcpParams {
-            method: IcpMethod::PointToPoint,
-            max_correspondence_m: 0.03,
-            max_iterations: 100,
-            robust: RobustKernel::None,
-            ..Default::default()
-        };
+        let plain = unweighted(IcpMethod::PointToPoint);
         let a = icp(&src, &tgt, &Isometry3::identity(), &plain).unwrap();
         let b = icp(&src, &tgt, &Isometry3::identity(), &IcpParams { anderson_history: 3, ..plain }).unwrap();
         assert!(b.converged);
