@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 use image::{GrayImage, RgbImage};
 use perception::segmentation::onnx::proto::ModelProto;
-use perception::segmentation::postprocess::{argmax_labels, upsample_labels};
+use perception::segmentation::postprocess::{
+    argmax_labels, upsample_labels, upsample_logits_argmax, Upsampling,
+};
 use perception::segmentation::{CnnSegmenter, SegmentationError, EXPECTED_INPUT_SHAPE};
 use prost::Message;
 
@@ -80,10 +82,19 @@ fn pure_rust_inference_matches_pytorch_on_the_fixture_images() {
         eprintln!(
             "{name}: argmax agreement {agree:.6}, sampled logits within 1e-3: {frac:.4}, mean |diff| {mean_abs:.1e}, max {max_abs:.2e}"
         );
-        // The full-size labels are the nearest upsampling of the network-size argmax.
+        // The full-size labels: by default the argmax of the bilinearly upsampled logits, which agrees with the
+        // nearest upsampling of the network-size argmax away from boundaries.
         let full = seg.segment_rgb(&rgb).unwrap();
         assert_eq!(full.dimensions(), rgb.dimensions());
-        assert_eq!(full, upsample_labels(&labels, factor));
+        assert_eq!(seg.upsampling(), Upsampling::Bilinear);
+        assert_eq!(
+            full,
+            upsample_logits_argmax(&logits, spec.num_classes(), spec.width, spec.height, factor)
+        );
+        let near = upsample_labels(&labels, factor);
+        let same = full.as_raw().iter().zip(near.as_raw()).filter(|(a, b)| a == b).count() as f64
+            / near.as_raw().len() as f64;
+        assert!(same > 0.95, "{name}: bilinear and nearest agree on only {same:.4} of pixels");
     }
 }
 

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use perception::segmentation::iou::Confusion;
-use perception::segmentation::postprocess::overlay;
+use perception::segmentation::postprocess::{overlay, Upsampling};
 use perception::segmentation::{CnnSegmenter, OracleSegmenter, Segmenter, EXPECTED_CLASSES};
 use robots::sensor::FrameDirReader;
 use serde::Serialize;
@@ -30,6 +30,10 @@ pub struct SegmentArgs {
     /// Use the simulator's true labels instead of the network (oracle experiments; marked as such).
     #[arg(long)]
     pub oracle: bool,
+    /// Network-to-frame upsampling of the labels: `bilinear` (logits interpolated, then argmax; the default
+    /// everywhere) or `nearest` (blocks of the network-size argmax).
+    #[arg(long, default_value = "bilinear", value_parser = ["bilinear", "nearest"])]
+    pub upsample: String,
     /// Segment at most this many frames.
     #[arg(long)]
     pub limit: Option<usize>,
@@ -79,7 +83,8 @@ pub fn run(args: &SegmentArgs) -> anyhow::Result<()> {
     let mut seg: Box<dyn Segmenter> = if args.oracle {
         Box::new(OracleSegmenter)
     } else {
-        Box::new(CnnSegmenter::load(resolve_model(args.model.as_deref()))?)
+        let upsampling = if args.upsample == "nearest" { Upsampling::Nearest } else { Upsampling::Bilinear };
+        Box::new(CnnSegmenter::load(resolve_model(args.model.as_deref()))?.with_upsampling(upsampling))
     };
     let out = args.out.clone().unwrap_or_else(|| args.frames.join("segmentation"));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;

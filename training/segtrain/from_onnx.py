@@ -9,7 +9,8 @@ training-mode BatchNorm starts near it: with z = W * x and its per-channel mean 
 calibration batch of training images, running_mean = mu, running_var = sigma^2, gamma = sqrt(sigma^2 + eps),
 beta = mu + b, so BN(z) = z + b exactly in eval mode.
 
-``--bottleneck N`` inserts N new 3x3 conv + BN + ReLU layers at 1/16 resolution, initialised as the identity
+Bottleneck convolutions already in the file (more than SegNetLite's 11 convolutions) are recovered like the
+others. ``--bottleneck N`` inserts N new 3x3 conv + BN + ReLU layers at 1/16 resolution, initialised as the identity
 (centre tap 1, calibrated BN as above): their input is a ReLU output (>= 0), so the network's function is
 unchanged at the start; training then uses them. The script checks that the recovered network reproduces the
 ONNX file's logits (onnxruntime) before it saves.
@@ -57,12 +58,17 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
 
-    model = SegNetLite(bottleneck=args.bottleneck)
-    main_convs = [model.enc1[0], model.enc2[0], model.enc3[0][0], model.enc3[1][0], model.enc4[0], model.dec4[0]]
-    main_convs += [model.dec3[0][0], model.dec3[1][0], model.dec2[0], model.dec1[0]]
     folded = folded_convs(args.onnx)
-    if len(folded) != len(main_convs) + 1:
-        raise ValueError(f"{args.onnx}: {len(folded)} Conv nodes, expected {len(main_convs) + 1} (SegNetLite without a bottleneck)")
+    # SegNetLite has 11 convolutions outside its bottleneck; any more in the file are bottleneck layers (recovered
+    # like the others), and --bottleneck adds new identity ones after them.
+    existing = len(folded) - 11
+    if existing < 0:
+        raise ValueError(f"{args.onnx}: {len(folded)} Conv nodes, expected at least 11 (SegNetLite)")
+    model = SegNetLite(bottleneck=existing + args.bottleneck)
+    bott = [layer[0] for layer in model.bottleneck] if model.bottleneck is not None else []
+    main_convs = [model.enc1[0], model.enc2[0], model.enc3[0][0], model.enc3[1][0], model.enc4[0]] + bott[:existing]
+    main_convs += [model.dec4[0], model.dec3[0][0], model.dec3[1][0], model.dec2[0], model.dec1[0]]
+    new_convs = bott[existing:]
     bns: list[tuple[nn.Conv2d, nn.BatchNorm2d, torch.Tensor]] = []
 
     def seq_bn(conv: nn.Conv2d) -> nn.BatchNorm2d:
@@ -80,13 +86,11 @@ def main(argv: list[str] | None = None) -> None:
         w, b = folded[-1]
         model.classifier.weight.copy_(torch.from_numpy(w.copy()))
         model.classifier.bias.copy_(torch.from_numpy(b.copy()))
-        if model.bottleneck is not None:
-            for layer in model.bottleneck:
-                conv = layer[0]
-                conv.weight.zero_()
-                c = conv.weight.shape[0]
-                conv.weight[torch.arange(c), torch.arange(c), 1, 1] = 1.0
-                bns.append((conv, layer[1], torch.zeros(c)))
+        for conv in new_convs:
+            conv.weight.zero_()
+            c = conv.weight.shape[0]
+            conv.weight[torch.arange(c), torch.arange(c), 1, 1] = 1.0
+            bns.append((conv, seq_bn(conv), torch.zeros(c)))
         # Eval-mode identity BatchNorms (beta = folded bias): the exported function.
         for _, bn, bias in bns:
             bn.weight.fill_(1.0)
@@ -133,7 +137,8 @@ def main(argv: list[str] | None = None) -> None:
         got = model(torch.from_numpy(x)).numpy()
     report = {
         "onnx": args.onnx,
-        "bottleneck": args.bottleneck,
+        "bottleneck_recovered": existing,
+        "bottleneck_added": args.bottleneck,
         "max_abs_logit_diff": float(np.abs(ref - got).max()),
         "argmax_agree": float((ref.argmax(1) == got.argmax(1)).mean()),
     }

@@ -6,7 +6,7 @@ use image::{GrayImage, RgbImage};
 use robots::sensor::{Frame, FrameTruth};
 
 use super::onnx::{OnnxError, OnnxModel, Tensor};
-use super::postprocess::{argmax_labels, upsample_labels};
+use super::postprocess::{argmax_labels, upsample_labels, upsample_logits_argmax, Upsampling};
 use super::preprocess::network_input;
 use super::{ModelSpec, SegmentationError, Segmenter, EXPECTED_CLASSES, EXPECTED_INPUT_SHAPE};
 
@@ -81,6 +81,7 @@ impl Backend for PureRustBackend {
 pub struct CnnSegmenter<B: Backend> {
     spec: ModelSpec,
     backend: B,
+    upsampling: Upsampling,
 }
 
 impl CnnSegmenter<PureRustBackend> {
@@ -91,14 +92,25 @@ impl CnnSegmenter<PureRustBackend> {
     /// [`SegmentationError::ModelShape`], each naming the file and the expected shapes.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, SegmentationError> {
         let (model, spec) = load_checked(path.as_ref())?;
-        Ok(Self { spec, backend: PureRustBackend { model } })
+        Ok(Self { spec, backend: PureRustBackend { model }, upsampling: Upsampling::default() })
     }
 }
 
 impl<B: Backend> CnnSegmenter<B> {
     /// A segmenter from a checked spec and a backend.
     pub fn with_backend(spec: ModelSpec, backend: B) -> Self {
-        Self { spec, backend }
+        Self { spec, backend, upsampling: Upsampling::default() }
+    }
+
+    /// The same segmenter with another network-to-frame upsampling (default [`Upsampling::Bilinear`]).
+    pub fn with_upsampling(mut self, upsampling: Upsampling) -> Self {
+        self.upsampling = upsampling;
+        self
+    }
+
+    /// How network-size outputs become frame-size labels.
+    pub fn upsampling(&self) -> Upsampling {
+        self.upsampling
     }
 
     /// The model contract.
@@ -125,20 +137,28 @@ impl<B: Backend> CnnSegmenter<B> {
         Ok((self.backend.infer(input, &self.spec)?, factor))
     }
 
-    /// Class id per pixel of `rgb` (same size).
+    /// Class id per pixel of `rgb` (same size), upsampled from the network size as [`Self::upsampling`] says.
     ///
     /// # Errors
     /// As [`CnnSegmenter::logits`].
     pub fn segment_rgb(&mut self, rgb: &RgbImage) -> Result<GrayImage, SegmentationError> {
         let (logits, factor) = self.logits(rgb)?;
-        let small = argmax_labels(&logits, self.spec.num_classes(), self.spec.width, self.spec.height);
-        Ok(upsample_labels(&small, factor))
+        let (c, w, h) = (self.spec.num_classes(), self.spec.width, self.spec.height);
+        Ok(match self.upsampling {
+            Upsampling::Nearest => upsample_labels(&argmax_labels(&logits, c, w, h), factor),
+            Upsampling::Bilinear => upsample_logits_argmax(&logits, c, w, h, factor),
+        })
     }
 }
 
 impl<B: Backend> Segmenter for CnnSegmenter<B> {
     fn name(&self) -> String {
-        format!("cnn ({}, {})", self.backend.engine(), self.spec.path.display())
+        format!(
+            "cnn ({}, {}, {} upsampling)",
+            self.backend.engine(),
+            self.spec.path.display(),
+            self.upsampling.name()
+        )
     }
 
     fn is_oracle(&self) -> bool {
