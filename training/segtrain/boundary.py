@@ -13,14 +13,13 @@ the network misses or invents objects.
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 import torch
 
 from .data import load_split, normalise
 from .evaluate import OrtModel
-from .metrics import confusion, iou_from_confusion
+from .metrics import confusion, emit, iou_from_confusion
 from .model import CLASSES, load_segnet
 
 
@@ -90,10 +89,7 @@ def main(argv: list[str] | None = None) -> None:
             for b in args.band
         ],
     }
-    print(json.dumps(report, indent=2))
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump(report, f, indent=2)
+    emit(report, args.out)
 
 
 if __name__ == "__main__":

@@ -8,13 +8,13 @@ numbers as at the end of training (``segtrain.train.evaluate``), plus the confus
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 import onnxruntime as ort
 import torch
 
 from .data import load_split
+from .metrics import emit
 from .model import load_segnet
 from .train import evaluate
 
@@ -54,10 +54,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.variant:
         metrics["variant"] = args.variant
     metrics["split"] = args.split
-    print(json.dumps(metrics, indent=2))
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump(metrics, f, indent=2)
+    emit(metrics, args.out)
 
 
 if __name__ == "__main__":

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 
@@ -17,3 +19,11 @@ def iou_from_confusion(cm: np.ndarray) -> np.ndarray:
     denom = cm.sum(0) + cm.sum(1) - tp
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(denom > 0, tp / denom, np.nan)
+
+
+def emit(report: dict, out: str | None) -> None:
+    """Prints a metrics report as JSON and, when ``out`` is given, writes it there too."""
+    print(json.dumps(report, indent=2))
+    if out:
+        with open(out, "w") as f:
+            json.dump(report, f, indent=2)
