@@ -32,8 +32,8 @@ pub struct SegmentArgs {
     pub oracle: bool,
     /// Network-to-frame upsampling of the labels: `bilinear` (logits interpolated, then argmax; the default
     /// everywhere) or `nearest` (blocks of the network-size argmax).
-    #[arg(long, default_value = "bilinear", value_parser = ["bilinear", "nearest"])]
-    pub upsample: String,
+    #[arg(long, default_value = "bilinear")]
+    pub upsample: Upsampling,
     /// Segment at most this many frames.
     #[arg(long)]
     pub limit: Option<usize>,
@@ -83,8 +83,7 @@ pub fn run(args: &SegmentArgs) -> anyhow::Result<()> {
     let mut seg: Box<dyn Segmenter> = if args.oracle {
         Box::new(OracleSegmenter)
     } else {
-        let upsampling = if args.upsample == "nearest" { Upsampling::Nearest } else { Upsampling::Bilinear };
-        Box::new(CnnSegmenter::load(resolve_model(args.model.as_deref()))?.with_upsampling(upsampling))
+        Box::new(CnnSegmenter::load(resolve_model(args.model.as_deref()))?.with_upsampling(args.upsample))
     };
     let out = args.out.clone().unwrap_or_else(|| args.frames.join("segmentation"));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;

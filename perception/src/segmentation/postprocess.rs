@@ -49,12 +49,27 @@ pub enum Upsampling {
 }
 
 impl Upsampling {
+    /// Every variant (the names `dsr segment --upsample` accepts).
+    pub const ALL: [Upsampling; 2] = [Self::Bilinear, Self::Nearest];
+
     /// `nearest` or `bilinear`.
     pub fn name(self) -> &'static str {
         match self {
             Self::Nearest => "nearest",
             Self::Bilinear => "bilinear",
         }
+    }
+}
+
+impl std::str::FromStr for Upsampling {
+    type Err = String;
+
+    /// The variant whose [`Upsampling::name`] is `s`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL.into_iter().find(|u| u.name() == s).ok_or_else(|| {
+            let names: Vec<&str> = Self::ALL.iter().map(|u| u.name()).collect();
+            format!("unknown upsampling `{s}` (expected one of: {})", names.join(", "))
+        })
     }
 }
 
@@ -181,6 +196,15 @@ mod tests {
                 "x{factor}"
             );
         }
+    }
+
+    #[test]
+    fn upsampling_names_parse_back_and_others_are_refused() {
+        for u in Upsampling::ALL {
+            assert_eq!(u.name().parse::<Upsampling>(), Ok(u));
+        }
+        let err = "cubic".parse::<Upsampling>().unwrap_err();
+        assert!(err.contains("cubic") && err.contains("bilinear, nearest"), "{err}");
     }
 
     #[test]
