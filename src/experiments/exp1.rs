@@ -171,8 +171,9 @@ impl Exp1Perception {
     /// run's recorded configuration).
     pub fn new(opts: &PerceptionOptions, fusion: perception::fusion::FusionParams) -> anyhow::Result<Self> {
         let (camera, calibration_used, cnn) = opts.camera_and_cnn()?;
-        let perceiver =
+        let mut perceiver =
             Perceiver::with_camera(&camera, opts.label_source(), nalgebra::Isometry3::identity())?;
+        perceiver.upright = opts.upright;
         let schedule = Schedule::from_sequential_flag(opts.sequential);
         Ok(Self { perceiver, cnn, calibration_used, fusion, schedule })
     }
@@ -636,6 +637,7 @@ pub fn build_report(out: &Path, manifest: &Manifest, lines: &[String]) -> anyhow
             c.scene_set.join(", "),
             c.perception.device_seed
         ));
+        report.paragraph(super::lines::registration_text(c.perception.upright));
     }
     report.heading("Accuracy (ours beside the paper's LabelFusion numbers, 4493 frames)");
     let table_rows: Vec<Vec<String>> = rows

@@ -21,8 +21,8 @@ use crate::pipeline::trial::cap_grasp_trial_detailed;
 use crate::report::HtmlReport;
 
 use super::lines::{
-    estimate_line, label_name, line_port_error_mm, source_name, stages_text, trial_line, trial_outcome,
-    trial_sources, EstimateLine, Line, Stages, TrialKey, TrialLine, TrialRun,
+    estimate_line, label_name, line_port_error_mm, registration_text, source_name, stages_text, trial_line,
+    trial_outcome, trial_sources, EstimateLine, Line, Stages, TrialKey, TrialLine, TrialRun,
 };
 use super::manifest::{write_output, Manifest};
 use super::paper;
@@ -488,6 +488,7 @@ fn write_report(out: &Path, s: &Exp2Summary, lines: &[Line]) -> anyhow::Result<S
         env!("CARGO_PKG_VERSION")
     ));
     r.paragraph(&stages_text(c.perception.labels, c.perception.calibration, "cap grasps"));
+    r.paragraph(registration_text(c.perception.upright));
     if let Some(note) = &s.coverage {
         r.paragraph(note);
     }

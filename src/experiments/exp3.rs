@@ -24,8 +24,8 @@ use crate::pipeline::trial::funnel_insertion_trial;
 use crate::report::HtmlReport;
 
 use super::lines::{
-    estimate_line, label_name, line_port_error_mm, method_key, source_name, stages_text, trial_line,
-    trial_outcome, trial_sources, EstimateLine, Line, Stages, TrialKey, TrialLine, TrialRun,
+    estimate_line, label_name, line_port_error_mm, method_key, registration_text, source_name, stages_text,
+    trial_line, trial_outcome, trial_sources, EstimateLine, Line, Stages, TrialKey, TrialLine, TrialRun,
 };
 use super::manifest::{write_output, Manifest};
 use super::paper;
@@ -473,6 +473,7 @@ fn write_report(out: &Path, s: &Exp3Summary, lines: &[Line]) -> anyhow::Result<S
         env!("CARGO_PKG_VERSION")
     ));
     r.paragraph(&stages_text(c.perception.labels, c.perception.calibration, "funnel insertions"));
+    r.paragraph(registration_text(c.perception.upright));
     if let Some(note) = &s.coverage {
         r.paragraph(note);
     }

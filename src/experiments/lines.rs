@@ -347,6 +347,17 @@ pub fn stages_text(labels: LabelSource, calibration: CalibrationSource, task: &s
     )
 }
 
+/// How the run registered, in words, for a report: the upright prior or SegICP's 6 DoF.
+pub fn registration_text(upright: bool) -> &'static str {
+    if upright {
+        "Registration: with the upright prior (`--upright`): each object held with its +z along the world's up \
+         (from the kinematics and the believed camera pose) and only its heading and position fitted, 4 DoF, for \
+         both methods."
+    } else {
+        "Registration: SegICP as published, 6 DoF (`--upright` adds the upright prior)."
+    }
+}
+
 /// The error of a line's estimate at the engine's fill port, mm ([`super::pose_stats::port_error_mm`]).
 pub fn line_port_error_mm(e: &EstimateLine) -> Option<f64> {
     let t = e.estimate.as_ref()?.to_isometry()?;

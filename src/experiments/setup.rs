@@ -65,6 +65,11 @@ pub struct PerceptionOptions {
     /// so it is not part of the recorded configuration.
     #[arg(long)]
     pub sequential: bool,
+    /// Register with the upright prior: the engine, funnel and bottle stand on the table, so only their
+    /// heading and position are fitted (4 DoF about the world's up, from the kinematics), for both methods.
+    /// Off: SegICP as published (6 DoF). Recorded in the manifest.
+    #[arg(long)]
+    pub upright: bool,
 }
 
 /// The perception configuration as recorded in manifests (what must match across shards).
@@ -81,6 +86,9 @@ pub struct PerceptionConfig {
     /// The fusion parameters of SegICP-DSR's map (manifests written before this field: the defaults).
     #[serde(default = "sweep_fusion_params")]
     pub fusion: FusionParams,
+    /// Registration with the upright prior (`--upright`; manifests written before this field: off).
+    #[serde(default)]
+    pub upright: bool,
 }
 
 impl PerceptionOptions {
@@ -156,6 +164,7 @@ impl PerceptionOptions {
                 .then(|| self.model.file_name().map(|f| f.to_string_lossy().into_owned()))
                 .flatten(),
             fusion: self.fusion()?,
+            upright: self.upright,
         })
     }
 }
@@ -183,6 +192,7 @@ impl ExperimentPerception {
     pub fn new(scene: &Scene, opts: &PerceptionOptions, fusion: FusionParams) -> anyhow::Result<Self> {
         let (camera, calibration_used, cnn) = opts.camera_and_cnn()?;
         let mut perceiver = Perceiver::with_camera(&camera, opts.label_source(), scene.robot.t_world_base)?;
+        perceiver.upright = opts.upright;
         perceiver.models.retain(|m| m.class == ObjectClass::Engine);
         anyhow::ensure!(perceiver.models.len() == 1, "perception has no engine model");
         Ok(Self {

@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use image::GrayImage;
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Unit, Vector3};
 use perception::calibration::Calibration;
 use perception::candidates::CandidateParams;
 use perception::cloud::{crop_label, main_part, DepthParams, DepthProjector, MainPartParams, PointCloud};
@@ -149,6 +149,11 @@ pub struct Perceiver {
     projector: DepthProjector,
     /// Object models (mesh + candidates), in [`TRACKED_OBJECTS`] order.
     pub models: Vec<ObjectModel>,
+    /// Register with the upright prior ([`SegIcp::estimate_upright`]): the tracked objects stand on the
+    /// table, so each is held with its +z along the world's up, taken through the believed camera pose
+    /// (kinematics + calibration), and only its heading and position are fitted. Off by default: SegICP as
+    /// published solves all 6 DoF.
+    pub upright: bool,
     segicp: SegIcp,
 }
 
@@ -190,6 +195,7 @@ impl Perceiver {
             sys: system(),
             projector,
             models,
+            upright: false,
             segicp: SegIcp::new(SegIcpParams::default()),
         })
     }
@@ -287,7 +293,12 @@ impl Perceiver {
             &MainPartParams { cell_m: CROP_CLUSTER_CELL_M, object_radius_m: 2.0 * model.mesh().radius() },
         );
         let crop_points = crop.len();
-        let result = self.segicp.estimate(&crop, model, previous);
+        let result = if self.upright {
+            let up_cloud = Unit::new_normalize(t_world_cloud.inverse().rotation * Vector3::z());
+            self.segicp.estimate_upright(&crop, model, previous, &up_cloud)
+        } else {
+            self.segicp.estimate(&crop, model, previous)
+        };
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         match result {
             Ok(est) => ObjectEstimate {

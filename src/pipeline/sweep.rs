@@ -431,6 +431,9 @@ impl Sweep {
         let t = Instant::now();
         let tracked = perceiver.tracked_labels();
         let origin = report.t_world_camera * Point3::origin();
+        // No field of view on the map cloud: the map holds what earlier frames saw beyond the latest frame's
+        // images, and judging hypotheses by the latest view alone lost more than it won (`dsr exp1 --scenes 12
+        // --shard 0/2 --upright`: SegICP-DSR 97.6 -> 96.5 %, the engine 100 -> 97.7 %).
         let map_cloud = map_to_cloud(self.fusion.map(), REGISTRATION_MIN_CONFIDENCE, Some(&tracked), origin);
         let extract_ms = ms(t);
         let t = Instant::now();

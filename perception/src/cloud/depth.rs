@@ -1,6 +1,6 @@
 //! Depth image to points, registered into the RGB camera frame so that RGB-frame labels index the right points.
 
-use super::{CloudError, PointCloud, Viewpoint};
+use super::{CloudError, FieldOfView, PointCloud, ViewCameraPose, Viewpoint};
 use image::{GrayImage, ImageBuffer, Luma};
 use nalgebra::{Isometry3, Point2, Point3, Vector2};
 use robots::CameraModel;
@@ -193,7 +193,8 @@ impl DepthProjector {
                     }
                 }
             }
-            return Ok(PointCloud { points, viewpoint: Viewpoint::optical_camera(), ..Default::default() });
+            let viewpoint = self.viewpoint(params, false);
+            return Ok(PointCloud { points, viewpoint, ..Default::default() });
         };
         let _ = w;
         // Pass 1: points in the RGB frame and the RGB pixel each lands on; a z-buffer per RGB pixel.
@@ -228,8 +229,20 @@ impl DepthProjector {
             points,
             normals: None,
             labels: Some(point_labels),
-            viewpoint: Viewpoint::optical_camera(),
+            viewpoint: self.viewpoint(params, true),
         })
+    }
+
+    /// The RGB optical frame's viewpoint with the field of view of these cameras: the IR camera and its
+    /// range, and with `labelled` the RGB camera too (a labelled point had to land in its image).
+    fn viewpoint(&self, params: &DepthParams, labelled: bool) -> Viewpoint {
+        let field_of_view = FieldOfView {
+            depth: ViewCameraPose { camera: self.ir, t_camera_cloud: self.t_rgb_ir.inverse() },
+            depth_range_m: (params.min_depth_m, params.max_depth_m),
+            colour: labelled
+                .then_some(ViewCameraPose { camera: self.rgb, t_camera_cloud: Isometry3::identity() }),
+        };
+        Viewpoint { field_of_view: Some(field_of_view), ..Viewpoint::optical_camera() }
     }
 }
 

@@ -8,6 +8,7 @@ mod error;
 mod normals;
 mod outliers;
 mod ply;
+mod view;
 mod voxel;
 
 pub use cluster::{euclidean_clusters, main_part, MainPartParams};
@@ -17,6 +18,7 @@ pub use error::CloudError;
 pub use normals::{estimate_normals, NormalParams};
 pub use outliers::{remove_statistical_outliers, OutlierParams};
 pub use ply::{write_ply, write_ply_file};
+pub use view::{FieldOfView, ViewCameraPose};
 pub use voxel::voxel_downsample;
 
 use nalgebra::{Point3, Unit, Vector3};
@@ -31,13 +33,17 @@ pub struct Viewpoint {
     /// Unit vector, in the cloud frame, that is "up" in the sensor's image (for an optical camera frame with no
     /// roll that is -y; for a world-frame fused cloud it is +z).
     pub up: Unit<Vector3<f64>>,
+    /// The field of view the points were measured in, in the cloud frame, when known (a single frame's
+    /// cameras; for a fused map, the latest frame's).
+    #[serde(default)]
+    pub field_of_view: Option<FieldOfView>,
 }
 
 impl Viewpoint {
     /// The viewpoint of a cloud expressed in an optical camera frame (x right, y down, z forward): the origin,
     /// with -y up.
     pub fn optical_camera() -> Self {
-        Self { origin: Point3::origin(), up: Unit::new_unchecked(-Vector3::y()) }
+        Self { origin: Point3::origin(), up: Unit::new_unchecked(-Vector3::y()), field_of_view: None }
     }
 }
 

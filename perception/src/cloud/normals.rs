@@ -132,6 +132,7 @@ mod tests {
             viewpoint: Viewpoint {
                 origin: Point3::new(0.0, 0.0, 1.0),
                 up: Unit::new_normalize(Vector3::y()),
+                field_of_view: None,
             },
             ..PointCloud::from_points(points)
         };

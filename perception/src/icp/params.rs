@@ -1,6 +1,6 @@
 //! ICP parameters and results.
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// The error ICP minimises.
@@ -99,6 +99,12 @@ pub struct IcpParams {
     /// iterations) and ends nearer the minimum; point-to-plane needs few steps and gains nothing. 3 works well.
     #[serde(default)]
     pub anderson_history: usize,
+    /// Restrict the rotation to this axis of the source frame (4 DoF: rotation about the axis + translation),
+    /// e.g. gravity's up for an object known to rest upright on a level support. A unit vector; `None` (the
+    /// default) solves all 6 DoF. The axis keeps its direction in the target frame while the pose changes only
+    /// by rotations about it, so a start whose axis matches the target's stays matched.
+    #[serde(default)]
+    pub rotation_axis_source: Option<Vector3<f64>>,
 }
 
 impl Default for IcpParams {
@@ -118,6 +124,7 @@ impl Default for IcpParams {
             approximate_nearest: false,
             approximate_until_step_m: 0.0,
             anderson_history: 0,
+            rotation_axis_source: None,
         }
     }
 }
@@ -126,6 +133,13 @@ impl IcpParams {
     /// Same parameters with another correspondence gate.
     pub fn with_max_correspondence(mut self, m: f64) -> Self {
         self.max_correspondence_m = m;
+        self
+    }
+
+    /// Same parameters with the rotation restricted to `axis` of the source frame (see
+    /// [`IcpParams::rotation_axis_source`]), or unrestricted for `None`.
+    pub fn with_rotation_axis(mut self, axis: Option<Vector3<f64>>) -> Self {
+        self.rotation_axis_source = axis;
         self
     }
 }

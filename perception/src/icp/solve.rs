@@ -2,8 +2,8 @@
 
 use super::{IcpError, IcpMethod, IcpParams, IcpResult, IcpTarget};
 use nalgebra::{
-    Isometry3, Matrix3, Matrix6, Point3, Rotation3, SymmetricEigen, Translation3, UnitQuaternion, Vector3,
-    Vector6,
+    Isometry3, Matrix3, Matrix6, Point3, Rotation3, SMatrix, SVector, SymmetricEigen, Translation3, Unit,
+    UnitQuaternion, Vector3, Vector6,
 };
 use rayon::prelude::*;
 
@@ -387,7 +387,21 @@ fn icp_in_pool(
     let mut at_pose: Option<Evaluation> = None;
     let mut iterations = 0;
     let mut converged = false;
-    let needed = if params.method == IcpMethod::PointToPlane { 6 } else { 3 };
+    let axis_source = match params.rotation_axis_source {
+        Some(a) => Some(Unit::try_new(a, 1e-9).filter(|u| u.iter().all(|c| c.is_finite())).ok_or(
+            IcpError::InvalidParameter {
+                name: "rotation_axis_source",
+                value: a.norm(),
+                why: "the rotation axis must be a non-zero, finite vector",
+            },
+        )?),
+        None => None,
+    };
+    let needed = match (params.method, axis_source) {
+        (IcpMethod::PointToPlane, None) => 6,
+        (IcpMethod::PointToPlane, Some(_)) => 4,
+        (IcpMethod::PointToPoint, _) => 3,
+    };
     // Last pass's correspondences, one buffer per call (not per iteration).
     let mut hints = vec![u32::MAX; if params.trim_fraction > 0.0 { 0 } else { source.len() }];
     let mut aa = (params.anderson_history > 0)
@@ -451,9 +465,11 @@ fn icp_in_pool(
             break;
         }
         sums.mirror();
+        // The restricting axis in the target frame at the current pose.
+        let axis = axis_source.map(|a| t.rotation * a);
         let step = match params.method {
-            IcpMethod::PointToPlane => gauss_newton_step(&sums, &c),
-            IcpMethod::PointToPoint => kabsch_step(&sums, &c),
+            IcpMethod::PointToPlane => gauss_newton_step(&sums, &c, axis.as_ref()),
+            IcpMethod::PointToPoint => kabsch_step(&sums, &c, axis.as_ref()),
         };
         let Some((inc, rot, trans)) = step else { break };
         t = inc * t;
@@ -567,21 +583,24 @@ impl Anderson {
 }
 
 /// Solves H x = -g, dropping directions the data do not constrain (e.g. rotation about a symmetry axis).
+/// With `axis` (unit, target frame) the rotation is restricted to it: x = P y with P = [a 0; 0 I], and the
+/// 4x4 system Pᵀ H P y = -Pᵀ g is solved the same way.
 /// Returns the increment (a pose in the target frame), its rotation angle and its translation at `c`.
-fn gauss_newton_step(s: &Sums, c: &Point3<f64>) -> Option<(Isometry3<f64>, f64, f64)> {
-    let eig = SymmetricEigen::new(s.h);
-    let lmax = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
-    if lmax <= 0.0 || !lmax.is_finite() {
-        return None;
-    }
-    let mut x = Vector6::zeros();
-    for k in 0..6 {
-        let l = eig.eigenvalues[k];
-        if l > 1e-9 * lmax {
-            let u = eig.eigenvectors.column(k);
-            x -= u * (u.dot(&s.g) / l);
+fn gauss_newton_step(
+    s: &Sums,
+    c: &Point3<f64>,
+    axis: Option<&Unit<Vector3<f64>>>,
+) -> Option<(Isometry3<f64>, f64, f64)> {
+    let x = match axis {
+        None => solve6(s.h, s.g)?,
+        Some(a) => {
+            let mut p = SMatrix::<f64, 6, 4>::zeros();
+            p.fixed_view_mut::<3, 1>(0, 0).copy_from(&a.into_inner());
+            p.fixed_view_mut::<3, 3>(3, 1).copy_from(&Matrix3::identity());
+            let y = solve4(p.transpose() * s.h * p, p.transpose() * s.g)?;
+            p * y
         }
-    }
+    };
     let omega = Vector3::new(x[0], x[1], x[2]);
     let v = Vector3::new(x[3], x[4], x[5]);
     let r = UnitQuaternion::from_scaled_axis(omega);
@@ -590,19 +609,60 @@ fn gauss_newton_step(s: &Sums, c: &Point3<f64>) -> Option<(Isometry3<f64>, f64, 
     Some((inc, omega.norm(), v.norm()))
 }
 
-/// Weighted Kabsch on sums taken about `c`.
-fn kabsch_step(s: &Sums, c: &Point3<f64>) -> Option<(Isometry3<f64>, f64, f64)> {
+/// The solution of H x = -g in the directions H constrains (eigenvalues above 1e-9 of the largest), for the
+/// fixed sizes the steps need (`SymmetricEigen` is not generic over a plain const size).
+macro_rules! solve_dropping_unconstrained {
+    ($name:ident, $d:literal) => {
+        fn $name(h: SMatrix<f64, $d, $d>, g: SVector<f64, $d>) -> Option<SVector<f64, $d>> {
+            let eig = SymmetricEigen::new(h);
+            let lmax = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
+            if lmax <= 0.0 || !lmax.is_finite() {
+                return None;
+            }
+            let mut x = SVector::<f64, $d>::zeros();
+            for k in 0..$d {
+                let l = eig.eigenvalues[k];
+                if l > 1e-9 * lmax {
+                    let u = eig.eigenvectors.column(k);
+                    x -= u * (u.dot(&g) / l);
+                }
+            }
+            Some(x)
+        }
+    };
+}
+solve_dropping_unconstrained!(solve6, 6);
+solve_dropping_unconstrained!(solve4, 4);
+
+/// Weighted Kabsch on sums taken about `c`. With `axis` (unit, target frame) the rotation is the best one
+/// about that axis: with the centred cross-covariance C = Σ w p qᵀ, Σ w qᵀ R(θ) p = A cos θ + B sin θ + const
+/// with A = tr C − aᵀ C a and B = tr([a]ₓ C), largest at θ = atan2(B, A).
+fn kabsch_step(
+    s: &Sums,
+    c: &Point3<f64>,
+    axis: Option<&Unit<Vector3<f64>>>,
+) -> Option<(Isometry3<f64>, f64, f64)> {
     if s.w <= 0.0 {
         return None;
     }
     let pm = s.p / s.w;
     let qm = s.q / s.w;
     let cov = s.pq - pm * qm.transpose() * s.w;
-    let svd = cov.svd(true, true);
-    let (u, vt) = (svd.u?, svd.v_t?);
-    let v = vt.transpose();
-    let d = (v * u.transpose()).determinant().signum();
-    let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
+    let r = match axis {
+        None => {
+            let svd = cov.svd(true, true);
+            let (u, vt) = (svd.u?, svd.v_t?);
+            let v = vt.transpose();
+            let d = (v * u.transpose()).determinant().signum();
+            v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose()
+        }
+        Some(a) => {
+            let av = a.into_inner();
+            let a_trace = cov.trace() - av.dot(&(cov * av));
+            let b = (av.cross_matrix() * cov).trace();
+            Rotation3::from_axis_angle(a, b.atan2(a_trace)).into_inner()
+        }
+    };
     let rot = Rotation3::from_matrix_unchecked(r);
     // In coordinates about c: q = R p + tc; tc = qm - R pm. Back to absolute: q = R (p - c) + c + tc.
     let tc = qm - r * pm;
@@ -699,6 +759,39 @@ mod tests {
             robust: RobustKernel::None,
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn a_rotation_axis_restricts_both_methods_to_yaw_and_translation() {
+        // A truth that is a pure rotation about the source's tilted "up" plus a translation: restricted ICP
+        // recovers it; the start's tilt about another axis stays exactly as it was.
+        let (src, tgt, t0) = setup(0.0);
+        let up_source = Vector3::new(0.2, -0.3, 1.0).normalize();
+        let truth = Translation3::new(0.012, -0.008, 0.005)
+            * UnitQuaternion::from_axis_angle(&Unit::new_normalize(up_source), 0.15);
+        let src_moved: Vec<Point3<f64>> = src.iter().map(|p| truth.inverse() * (t0 * p)).collect();
+        for method in [IcpMethod::PointToPlane, IcpMethod::PointToPoint] {
+            let params = unweighted(method).with_rotation_axis(Some(up_source * 3.0));
+            let r = icp(&src_moved, &tgt, &Isometry3::identity(), &params).unwrap();
+            let (mm, deg) = err(&r.t_target_source, &truth);
+            // Point-to-point creeps to its minimum (as unrestricted: see the next test), so its bound is wider.
+            let max_deg = if method == IcpMethod::PointToPlane { 0.1 } else { 0.3 };
+            assert!(mm < 0.5 && deg < max_deg, "{method:?}: error {mm:.3} mm {deg:.3} deg");
+            let axis_after = r.t_target_source.rotation * up_source;
+            assert!((axis_after - up_source).norm() < 1e-9, "{method:?}: the axis moved: {axis_after:?}");
+            // Started tilted 5° about a perpendicular axis, the result keeps that tilt exactly.
+            let tilt =
+                UnitQuaternion::from_axis_angle(&Unit::new_normalize(up_source.cross(&Vector3::x())), 0.087);
+            let start = Isometry3::from_parts(Translation3::identity(), tilt);
+            let r = icp(&src_moved, &tgt, &start, &params).unwrap();
+            let a = (r.t_target_source.rotation * up_source).angle(&up_source);
+            assert!((a - 0.087).abs() < 1e-9, "{method:?}: tilt {a}");
+        }
+        let zero = unweighted(IcpMethod::PointToPlane).with_rotation_axis(Some(Vector3::zeros()));
+        assert!(matches!(
+            icp(&src, &tgt, &Isometry3::identity(), &zero),
+            Err(IcpError::InvalidParameter { name: "rotation_axis_source", .. })
+        ));
     }
 
     #[test]

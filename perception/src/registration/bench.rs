@@ -423,6 +423,7 @@ pub fn peer_icp_params(method: IcpMethod) -> IcpParams {
         approximate_nearest: false,
         approximate_until_step_m: 0.0,
         anderson_history: 0,
+        rotation_axis_source: None,
     }
 }
 

@@ -8,7 +8,7 @@ use super::{
 use crate::candidates::{look_at_rotation, Candidate};
 use crate::cloud::{remove_statistical_outliers, voxel_downsample, OutlierParams, PointCloud, Viewpoint};
 use crate::icp::{evaluate, icp_schedule, IcpMethod, IcpParams, IcpTarget, RobustKernel};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -120,6 +120,29 @@ pub struct SegIcpParams {
     pub tau_m: f64,
     /// Pruning around the previous estimate.
     pub prune: PruneParams,
+    /// Judge hypotheses only by the model points the sensor could have seen: when the crop's viewpoint carries
+    /// its field of view, model points outside the images (by `view_margin_px`) or the depth range are left
+    /// out of the fine ICP target and of the selection metric, and coarse hypotheses are ranked likewise.
+    /// Without it an object cut by the image edge loses score for the part outside the image, and a wrong pose
+    /// that squeezes the model into the visible part can win (e.g. the bottle turned 90° so its narrow side
+    /// fits the visible part of its wide side). See `view_min_fraction` for the other side of this. Default:
+    /// on, margin 2 px.
+    #[serde(default = "default_view_margin")]
+    pub view_margin_px: Option<f64>,
+    /// With the field of view applied, the model inlier fraction's denominator is at least this fraction of
+    /// all the hypothesis' model points: a pose may leave part of the model outside the images unjudged, but
+    /// cannot win by hiding most of it there, where nothing contradicts it (a partly occluded funnel at the
+    /// image edge otherwise drifted out of view). 0 judges by the visible part alone. Default 0.5.
+    #[serde(default = "default_view_min_fraction")]
+    pub view_min_fraction: f64,
+}
+
+fn default_view_min_fraction() -> f64 {
+    0.5
+}
+
+fn default_view_margin() -> Option<f64> {
+    Some(2.0)
 }
 
 impl Default for SegIcpParams {
@@ -178,6 +201,8 @@ impl Default for SegIcpParams {
             ],
             tau_m: 0.005,
             prune: PruneParams::default(),
+            view_margin_px: default_view_margin(),
+            view_min_fraction: default_view_min_fraction(),
         }
     }
 }
@@ -230,7 +255,29 @@ impl SegIcp {
         // worker and parks the caller). Run on the caller, its sequential parts competed with the pool's
         // workers spinning for work after each parallel stage: on a loaded 2-core machine that made the warm
         // start's single refinement 3-5x slower than the same work inside the pool.
-        rayon::scope(|_| self.estimate_in_pool(crop, object, previous))
+        rayon::scope(|_| self.estimate_in_pool(crop, object, previous, None))
+    }
+
+    /// As [`SegIcp::estimate`], for an object known to rest upright on a level support (a table): `up_cloud`
+    /// is gravity's up in the crop's frame (from the robot's kinematics, not from the object) and the object's
+    /// +z, its up when it rests, is held along it. Every hypothesis starts upright (each candidate's pose turned
+    /// so; the previous estimate likewise) and every ICP stage solves 4 DoF (rotation about `up_cloud` and
+    /// translation), so a partial view cannot tip the model over to fit it. The selection is unchanged.
+    pub fn estimate_upright(
+        &self,
+        crop: &PointCloud,
+        object: &ObjectModel,
+        previous: Option<&PoseEstimate>,
+        up_cloud: &Unit<Vector3<f64>>,
+    ) -> Result<PoseEstimate, RegistrationError> {
+        if !up_cloud.iter().all(|c| c.is_finite()) {
+            return Err(RegistrationError::InvalidParameter {
+                name: "up_cloud",
+                value: up_cloud.norm(),
+                why: "gravity's up must be a finite unit vector",
+            });
+        }
+        rayon::scope(|_| self.estimate_in_pool(crop, object, previous, Some(*up_cloud)))
     }
 
     fn estimate_in_pool(
@@ -238,9 +285,19 @@ impl SegIcp {
         crop: &PointCloud,
         object: &ObjectModel,
         previous: Option<&PoseEstimate>,
+        up: Option<Unit<Vector3<f64>>>,
     ) -> Result<PoseEstimate, RegistrationError> {
         let t_all = Instant::now();
         let p = &self.params;
+        // Upright: every stage turns about gravity's up only (the ICP source is the crop, so the axis is given
+        // in the crop's frame).
+        let axis = up.map(|u| u.into_inner());
+        let coarse_stages: Vec<IcpParams> = p.coarse.iter().map(|s| s.with_rotation_axis(axis)).collect();
+        let fine_stages: Vec<IcpParams> = p.fine.iter().map(|s| s.with_rotation_axis(axis)).collect();
+        let upright = |t: Isometry3<f64>, pivot: &Point3<f64>| match &up {
+            Some(u) => turned_upright(&t, u, pivot),
+            None => t,
+        };
         let name = || object.name.clone();
         if crop.is_empty() {
             return Err(RegistrationError::EmptyCrop { object: name() });
@@ -285,17 +342,18 @@ impl SegIcp {
             let t0 = Instant::now();
             let h = Hypothesis {
                 candidate: None,
-                t_cloud_object: prev.t_cloud_object,
+                t_cloud_object: upright(prev.t_cloud_object, &Point3::origin()),
                 score: 0.0,
                 iterations: 0,
             };
             let stages = if p.prune.warm_last_stage_only {
-                &p.fine[p.fine.len().saturating_sub(1)..]
+                &fine_stages[fine_stages.len().saturating_sub(1)..]
             } else {
-                &p.fine[..]
+                &fine_stages[..]
             };
-            let (r, t) =
-                self.refine(&h, object, &fine_src, &fine_scene, &viewpoint, stages).map_err(icp_err)?;
+            let (r, t) = self
+                .refine(&h, object, &fine_src, &fine_scene, &viewpoint, stages, &fine_stages)
+                .map_err(icp_err)?;
             times.add(&t);
             warm_ms = ms(t0);
             if let Some(r) = r {
@@ -334,8 +392,10 @@ impl SegIcp {
         let t0 = Instant::now();
         let cands = &object.candidates().candidates;
         diag.candidates_total = cands.len();
-        let inits: Vec<Isometry3<f64>> =
-            cands.iter().map(|c| initial_pose(c, &centroid, &viewpoint)).collect();
+        let inits: Vec<Isometry3<f64>> = cands
+            .iter()
+            .map(|c| upright(initial_pose(c, &centroid, &viewpoint), &c.centroid_object))
+            .collect();
         let mut chosen: Vec<usize> = (0..cands.len()).collect();
         let mut refine_count = p.refine_count;
         if let Some(prev) = prune {
@@ -368,8 +428,10 @@ impl SegIcp {
             let r = icp_schedule(&coarse_src, &c.coarse, &h.t_cloud_object.inverse(), stages)?;
             let t_cloud_object = r.t_target_source.inverse();
             let scene_frac = evaluate(&coarse_src, &c.coarse, &r.t_target_source, coarse_tau).inlier_fraction;
-            let model_frac =
-                evaluate(c.coarse.points(), &coarse_scene, &t_cloud_object, coarse_tau).inlier_fraction;
+            let all = c.coarse.points();
+            let model_points = in_view(all, &t_cloud_object, &viewpoint, p.view_margin_px);
+            let model = evaluate(&model_points, &coarse_scene, &t_cloud_object, coarse_tau);
+            let model_frac = view_fraction(model.inliers, model_points.len(), all.len(), p.view_min_fraction);
             Ok(Hypothesis {
                 candidate: Some(i),
                 t_cloud_object,
@@ -383,7 +445,7 @@ impl SegIcp {
             .iter()
             .map(|&i| Hypothesis { candidate: Some(i), t_cloud_object: inits[i], score: 0.0, iterations: 0 })
             .collect();
-        let (first, rest) = p.coarse.split_first().ok_or(RegistrationError::InvalidParameter {
+        let (first, rest) = coarse_stages.split_first().ok_or(RegistrationError::InvalidParameter {
             name: "coarse",
             value: 0.0,
             why: "need at least one coarse ICP stage",
@@ -423,7 +485,7 @@ impl SegIcp {
         let mut refined: Vec<Refined> = Vec::with_capacity(refine.len() + 1);
         for (r, t) in refine
             .par_iter()
-            .map(|h| self.refine(h, object, &fine_src, &fine_scene, &viewpoint, &p.fine))
+            .map(|h| self.refine(h, object, &fine_src, &fine_scene, &viewpoint, &fine_stages, &fine_stages))
             .collect::<Result<Vec<_>, _>>()
             .map_err(icp_err)?
         {
@@ -456,7 +518,8 @@ impl SegIcp {
     }
 
     /// Render-at-pose + fine ICP rounds, then the selection metric. `None` when the model is not visible. The
-    /// first round runs `first_stages`, later rounds the last fine stage.
+    /// first round runs `first_stages`, later rounds the last of the `fine` stages.
+    #[allow(clippy::too_many_arguments)]
     fn refine(
         &self,
         h: &Hypothesis,
@@ -465,16 +528,30 @@ impl SegIcp {
         fine_scene: &IcpTarget,
         viewpoint: &Viewpoint,
         first_stages: &[IcpParams],
+        fine: &[IcpParams],
     ) -> Result<(Option<Refined>, RefineTimes), crate::icp::IcpError> {
         let p = &self.params;
         let mut times = RefineTimes::default();
         let mut t = h.t_cloud_object;
         let mut iterations = h.iterations;
         let mut last = None;
+        let mut rendered = 0;
         for round in 0..p.fine_rounds.max(1) {
-            let stages = if round == 0 { first_stages } else { &p.fine[p.fine.len().saturating_sub(1)..] };
+            let stages = if round == 0 { first_stages } else { &fine[fine.len().saturating_sub(1)..] };
             let t0 = Instant::now();
-            let surface = object.render_from(&t, viewpoint, p.refine_spacing_m);
+            let mut surface = object.render_from(&t, viewpoint, p.refine_spacing_m);
+            rendered = surface.points.len();
+            if let Some(keep) = p.view_margin_px.and_then(|m| view_mask(&surface.points, &t, viewpoint, m)) {
+                let (points, normals) = surface
+                    .points
+                    .iter()
+                    .zip(&surface.normals)
+                    .zip(&keep)
+                    .filter(|(_, &k)| k)
+                    .map(|(pn, _)| pn)
+                    .unzip();
+                (surface.points, surface.normals) = (points, normals);
+            }
             times.render_ms += ms(t0);
             if surface.points.len() < 10 {
                 return Ok((None, times));
@@ -494,14 +571,16 @@ impl SegIcp {
         let Some((target, r)) = last else { return Ok((None, times)) };
         let t0 = Instant::now();
         let model = evaluate(target.points(), fine_scene, &t, p.tau_m);
+        let model_fraction =
+            view_fraction(model.inliers, target.points().len(), rendered, p.view_min_fraction);
         let scene = evaluate(fine_src, &target, &t.inverse(), p.tau_m);
         times.selection_ms += ms(t0);
         let metric = SelectionMetric {
             tau_m: p.tau_m,
-            model_inlier_fraction: model.inlier_fraction,
+            model_inlier_fraction: model_fraction,
             model_inlier_rmse_m: model.inlier_rmse_m,
             scene_inlier_fraction: scene.inlier_fraction,
-            score: model.inlier_fraction * scene.inlier_fraction,
+            score: model_fraction * scene.inlier_fraction,
         };
         Ok((
             Some(Refined {
@@ -577,6 +656,62 @@ pub fn initial_pose(candidate: &Candidate, centroid: &Point3<f64>, viewpoint: &V
     Isometry3::from_parts(Translation3::from(t), r)
 }
 
+/// `inliers` of the `judged` model points, as a fraction of at least `min_fraction` of all `total` of them.
+fn view_fraction(inliers: usize, judged: usize, total: usize, min_fraction: f64) -> f64 {
+    let denominator = (judged as f64).max(min_fraction.clamp(0.0, 1.0) * total as f64);
+    if denominator > 0.0 {
+        inliers as f64 / denominator
+    } else {
+        0.0
+    }
+}
+
+/// Which of the object-frame `points` the sensor could have seen with the object at `t_cloud_object`
+/// (the viewpoint's field of view, `margin_px` inside the images), or `None` when the viewpoint has no field of
+/// view or fewer than 10 points would be kept: then judge by all of them.
+fn view_mask(
+    points: &[Point3<f64>],
+    t_cloud_object: &Isometry3<f64>,
+    viewpoint: &Viewpoint,
+    margin_px: f64,
+) -> Option<Vec<bool>> {
+    let fov = viewpoint.field_of_view.as_ref()?;
+    let keep: Vec<bool> = points.iter().map(|p| fov.contains(&(t_cloud_object * p), margin_px)).collect();
+    let kept = keep.iter().filter(|&&k| k).count();
+    (kept >= 10).then_some(keep)
+}
+
+/// The object-frame `points` the sensor could have seen (see [`view_mask`]); all of them without a mask.
+fn in_view<'a>(
+    points: &'a [Point3<f64>],
+    t_cloud_object: &Isometry3<f64>,
+    viewpoint: &Viewpoint,
+    margin_px: Option<f64>,
+) -> std::borrow::Cow<'a, [Point3<f64>]> {
+    match margin_px.and_then(|m| view_mask(points, t_cloud_object, viewpoint, m)) {
+        Some(keep) => points.iter().zip(&keep).filter(|(_, &k)| k).map(|(p, _)| *p).collect(),
+        None => std::borrow::Cow::Borrowed(points),
+    }
+}
+
+/// `t_cloud_object` turned about the object's point `pivot` (which keeps its place) by the least rotation
+/// that brings the object's +z onto `up` (cloud frame).
+pub fn turned_upright(
+    t_cloud_object: &Isometry3<f64>,
+    up: &Unit<Vector3<f64>>,
+    pivot: &Point3<f64>,
+) -> Isometry3<f64> {
+    let z = t_cloud_object.rotation * Vector3::z();
+    let turn = UnitQuaternion::rotation_between(&z, up).unwrap_or_else(|| {
+        // Upside down: half a turn about any horizontal axis.
+        let side = if z.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        UnitQuaternion::from_axis_angle(&Unit::new_normalize(z.cross(&side)), std::f64::consts::PI)
+    });
+    let p = t_cloud_object * pivot;
+    let r = turn * t_cloud_object.rotation;
+    Isometry3::from_parts(Translation3::from(p.coords - r * pivot.coords), r)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -621,6 +756,137 @@ mod tests {
                 e.metric
             );
         }
+    }
+
+    #[test]
+    fn an_upright_estimate_stays_upright_and_as_accurate() {
+        let model = ObjectModel::new(
+            "part",
+            ObjectClass::Engine,
+            &part_mesh(),
+            Symmetry::None,
+            &CandidateParams::default(),
+        )
+        .unwrap();
+        let est = SegIcp::default();
+        let t_world_camera = look_at(Point3::new(0.0, 0.1, 1.45), Point3::new(0.7, 0.0, 0.75));
+        let up_camera = Unit::new_normalize(t_world_camera.inverse().rotation * Vector3::z());
+        for (k, yaw) in [0.3f64, -2.4].iter().enumerate() {
+            let (crop, truth) = scene(*yaw, k as u64 + 10);
+            let e = est.estimate_upright(&crop, &model, None, &up_camera).unwrap();
+            let err = pose_error(&e.t_cloud_object, &truth, &Symmetry::None);
+            assert!(err.translation_mm < 2.0 && err.rotation_deg < 1.0, "yaw {yaw}: {err:?}");
+            let tilt = (e.t_cloud_object.rotation * Vector3::z()).angle(&up_camera);
+            assert!(tilt < 1e-6, "yaw {yaw}: tilted {tilt} rad");
+            // Warm-started from a tilted previous pose, it comes back upright.
+            let tipped = e.t_cloud_object * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.05);
+            let w = est
+                .estimate_upright(
+                    &crop,
+                    &model,
+                    Some(&PoseEstimate::oracle("part", ObjectClass::Engine, tipped)),
+                    &up_camera,
+                )
+                .unwrap();
+            assert!((w.t_cloud_object.rotation * Vector3::z()).angle(&up_camera) < 1e-6);
+            assert!(pose_error(&w.t_cloud_object, &truth, &Symmetry::None).translation_mm < 2.0);
+        }
+        let bad = Unit::new_unchecked(Vector3::new(f64::NAN, 0.0, 1.0));
+        let (crop, _) = scene(0.3, 1);
+        assert!(matches!(
+            est.estimate_upright(&crop, &model, None, &bad),
+            Err(RegistrationError::InvalidParameter { name: "up_cloud", .. })
+        ));
+    }
+
+    /// The oil bottle standing on a table, seen from a head-height camera with part of it beyond the image's
+    /// right edge (`shift_px` past it), with the field of view of the 640x480 camera that saw it.
+    fn bottle_at_the_image_edge(shift_px: f64, yaw: f64) -> (PointCloud, Isometry3<f64>) {
+        use crate::cloud::{FieldOfView, ViewCameraPose};
+        let t_world_camera = look_at(Point3::new(0.0, 0.0, 1.45), Point3::new(0.9, 0.0, 0.75));
+        // Where the image's right edge meets the table's height: the bottle's centre `shift_px` beyond it.
+        let cam = robots::CameraModel::pinhole(robots::Intrinsics {
+            width: 640,
+            height: 480,
+            fx: 525.0,
+            fy: 525.0,
+            cx: 319.5,
+            cy: 239.5,
+        });
+        let ray_c = t_world_camera.rotation
+            * cam.unproject(nalgebra::Point2::new(639.5 + shift_px, 300.0), 1.0).coords;
+        let eye = t_world_camera * Point3::origin();
+        let s = (0.80 - eye.z) / ray_c.z;
+        let c = eye + ray_c * s;
+        let t_world_object = Isometry3::new(Vector3::new(c.x, c.y, 0.75), Vector3::new(0.0, 0.0, yaw));
+        let t_camera_object = t_world_camera.inverse() * t_world_object;
+        let mesh = scenes::objects::bottle::bottle_mesh();
+        let mut crop = PointCloud::from_points(view_points(&mesh, &t_camera_object, 0.0008, 5));
+        crop.viewpoint.field_of_view = Some(FieldOfView {
+            depth: ViewCameraPose { camera: cam, t_camera_cloud: Isometry3::identity() },
+            depth_range_m: (0.3, 4.0),
+            colour: None,
+        });
+        (crop, t_camera_object)
+    }
+
+    #[test]
+    fn a_bottle_cut_by_the_image_edge_is_judged_by_its_visible_part() {
+        // The correct pose's score should say how well the visible part fits, not how much of the bottle the
+        // image cut off: with the field of view it stays near an uncut bottle's; without, it falls with the cut,
+        // and a wrong pose that fits the narrow side into the visible part can outscore it.
+        let model =
+            ObjectModel::for_kind(&scenes::ObjectKind::OilBottle, &CandidateParams::default()).unwrap();
+        let masked = SegIcp::default();
+        let unmasked = SegIcp::new(SegIcpParams { view_margin_px: None, ..SegIcpParams::default() });
+        for (shift_px, yaw) in [(-60.0, 0.3f64), (-30.0, -0.3), (-15.0, 0.0), (0.0, 0.4)] {
+            let (crop, truth) = bottle_at_the_image_edge(shift_px, yaw);
+            let m = masked.estimate(&crop, &model, None).unwrap();
+            let u = unmasked.estimate(&crop, &model, None).unwrap();
+            let em = pose_error(&m.t_cloud_object, &truth, &model.symmetry);
+            let eu = pose_error(&u.t_cloud_object, &truth, &model.symmetry);
+            println!(
+                "shift {shift_px} px, yaw {yaw}: {} points; masked {:.2} mm {:.2}° score {:.2}; unmasked {:.2} mm {:.2}° score {:.2}",
+                crop.len(), em.translation_mm, em.rotation_deg, m.metric.score, eu.translation_mm, eu.rotation_deg, u.metric.score
+            );
+            assert!(em.translation_mm < 3.0 && em.rotation_deg < 2.0, "shift {shift_px}: {em:?}");
+            if shift_px < -50.0 {
+                // Wholly in view: the mask changes nothing.
+                assert!((m.metric.score - u.metric.score).abs() < 1e-9);
+            } else {
+                assert!(
+                    m.metric.score > u.metric.score + 0.15,
+                    "shift {shift_px}: {:?} vs {:?}",
+                    m.metric,
+                    u.metric
+                );
+            }
+            if shift_px < 0.0 {
+                // More than half in view (the denominator's floor not reached): scored as if uncut.
+                assert!(m.metric.score > 0.9, "shift {shift_px}: {:?}", m.metric);
+            }
+        }
+    }
+
+    #[test]
+    fn turning_upright_keeps_the_pivot_and_the_heading() {
+        let up = Unit::new_normalize(Vector3::new(0.1, -0.9, 0.3));
+        let t = Isometry3::new(Vector3::new(0.3, 0.1, 0.9), Vector3::new(0.4, -1.2, 0.7));
+        let pivot = Point3::new(0.02, -0.01, 0.05);
+        let u = turned_upright(&t, &up, &pivot);
+        assert!(((u.rotation * Vector3::z()) - up.into_inner()).norm() < 1e-12);
+        assert!((u * pivot - t * pivot).norm() < 1e-12);
+        // Already upright: unchanged.
+        let again = turned_upright(&u, &up, &Point3::origin());
+        assert!(
+            (again.translation.vector - u.translation.vector).norm() < 1e-12
+                && again.rotation.angle_to(&u.rotation) < 1e-12
+        );
+        // Upside down: turned over, pivot kept.
+        let down = Unit::new_unchecked(-(u.rotation * Vector3::z()));
+        let over = turned_upright(&u, &down, &pivot);
+        assert!(((over.rotation * Vector3::z()) - down.into_inner()).norm() < 1e-9);
+        assert!((over * pivot - u * pivot).norm() < 1e-12);
     }
 
     #[test]

@@ -88,7 +88,7 @@ pub fn map_to_cloud(
         points: sel.par_iter().map(|s| Point3::from(f(s.position))).collect(),
         normals: Some(sel.par_iter().map(|s| f(s.normal)).collect()),
         labels: Some(sel.iter().map(|s| s.label).collect()),
-        viewpoint: Viewpoint { origin, up: Unit::new_unchecked(Vector3::z()) },
+        viewpoint: Viewpoint { origin, up: Unit::new_unchecked(Vector3::z()), field_of_view: None },
     }
 }
 
