@@ -81,6 +81,10 @@ pub struct DemoArgs {
     /// estimates and records are the same either way, bit for bit, only the timings differ.
     #[arg(long)]
     pub sequential: bool,
+    /// Register with the upright prior (the objects stand on the table: heading and position fitted, 4 DoF
+    /// about the world's up); off: SegICP as published, 6 DoF.
+    #[arg(long)]
+    pub upright: bool,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -148,6 +152,8 @@ pub struct DemoSummary {
     pub device_seed: u64,
     /// Calibration source.
     pub calibration: CalibrationSource,
+    /// Registration with the upright prior (`--upright`).
+    pub upright: bool,
     /// The calibration file used and whether it was reused, for `calibrated`.
     pub calibration_used: CalibrationUsed,
     /// Per object and method.
@@ -386,7 +392,8 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
             ),
         ),
     };
-    let perceiver = Perceiver::with_camera(&camera, label_source, session.inst.robot.t_world_base)?;
+    let mut perceiver = Perceiver::with_camera(&camera, label_source, session.inst.robot.t_world_base)?;
+    perceiver.upright = args.upright;
     let head = session.head_poses();
     let bar = if args.json { ProgressBar::hidden() } else { ProgressBar::new(args.frames as u64) };
     bar.set_style(
@@ -487,6 +494,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
             _ => String::new(),
         }
     ));
+    report.paragraph(crate::experiments::lines::registration_text(args.upright));
     report.paragraph(&format!(
         "Fusion: tracking {} with head-kinematics priors; {} surfels in the final map.",
         fusion_params.mode.name(),
@@ -686,6 +694,7 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<DemoSummary> {
         labels: perceiver.labels,
         device_seed: args.device_seed,
         calibration: perceiver.calibration,
+        upright: perceiver.upright,
         calibration_used,
         rows,
         trials,
