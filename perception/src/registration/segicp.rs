@@ -729,16 +729,21 @@ mod tests {
         (PointCloud::from_points(pts), t_camera_object)
     }
 
-    #[test]
-    fn estimates_a_synthetic_part_to_a_millimetre_from_any_yaw() {
-        let model = ObjectModel::new(
+    /// The synthetic part as an engine-class model without symmetry, default candidates.
+    fn part_model() -> ObjectModel {
+        ObjectModel::new(
             "part",
             ObjectClass::Engine,
             &part_mesh(),
             Symmetry::None,
             &CandidateParams::default(),
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    #[test]
+    fn estimates_a_synthetic_part_to_a_millimetre_from_any_yaw() {
+        let model = part_model();
         let est = SegIcp::default();
         for (k, yaw) in [0.3f64, 1.9, -2.4, 3.0].iter().enumerate() {
             let (crop, truth) = scene(*yaw, k as u64);
@@ -760,14 +765,7 @@ mod tests {
 
     #[test]
     fn an_upright_estimate_stays_upright_and_as_accurate() {
-        let model = ObjectModel::new(
-            "part",
-            ObjectClass::Engine,
-            &part_mesh(),
-            Symmetry::None,
-            &CandidateParams::default(),
-        )
-        .unwrap();
+        let model = part_model();
         let est = SegIcp::default();
         let t_world_camera = look_at(Point3::new(0.0, 0.1, 1.45), Point3::new(0.7, 0.0, 0.75));
         let up_camera = Unit::new_normalize(t_world_camera.inverse().rotation * Vector3::z());
@@ -805,14 +803,8 @@ mod tests {
         use crate::cloud::{FieldOfView, ViewCameraPose};
         let t_world_camera = look_at(Point3::new(0.0, 0.0, 1.45), Point3::new(0.9, 0.0, 0.75));
         // Where the image's right edge meets the table's height: the bottle's centre `shift_px` beyond it.
-        let cam = robots::CameraModel::pinhole(robots::Intrinsics {
-            width: 640,
-            height: 480,
-            fx: 525.0,
-            fy: 525.0,
-            cx: 319.5,
-            cy: 239.5,
-        });
+        // The camera `view_points` renders with: 640x480, f = 525, centred (TUM's default camera).
+        let cam = crate::fusion::io::TumSequence::default_camera();
         let ray_c = t_world_camera.rotation
             * cam.unproject(nalgebra::Point2::new(639.5 + shift_px, 300.0), 1.0).coords;
         let eye = t_world_camera * Point3::origin();
@@ -891,14 +883,7 @@ mod tests {
 
     #[test]
     fn pruning_around_the_previous_estimate_tries_fewer_candidates_and_agrees() {
-        let model = ObjectModel::new(
-            "part",
-            ObjectClass::Engine,
-            &part_mesh(),
-            Symmetry::None,
-            &CandidateParams::default(),
-        )
-        .unwrap();
+        let model = part_model();
         let est = SegIcp::default();
         let (crop0, _) = scene(1.0, 7);
         let first = est.estimate(&crop0, &model, None).unwrap();
@@ -917,14 +902,7 @@ mod tests {
 
     #[test]
     fn empty_or_nan_crops_and_faceless_meshes_are_clear_errors() {
-        let model = ObjectModel::new(
-            "part",
-            ObjectClass::Engine,
-            &part_mesh(),
-            Symmetry::None,
-            &CandidateParams::default(),
-        )
-        .unwrap();
+        let model = part_model();
         let est = SegIcp::default();
         let e = est.estimate(&PointCloud::default(), &model, None).unwrap_err();
         assert!(matches!(e, RegistrationError::EmptyCrop { .. }), "{e}");
