@@ -70,6 +70,7 @@ def main(argv: list[str] | None = None) -> None:
                     band_px[b] += int(m.sum())
                     band_wrong[b] += int((err & m).sum())
                     cm_out[b] += confusion(p[~m], t[~m], n_cls)
+    iou_out = {b: iou_from_confusion(cm_out[b]) for b in args.band}
     report = {
         "onnx": args.onnx,
         "checkpoint": args.checkpoint,
@@ -81,10 +82,8 @@ def main(argv: list[str] | None = None) -> None:
                 "band_px": b,
                 "share_of_pixels": band_px[b] / total,
                 "share_of_errors": band_wrong[b] / max(wrong, 1),
-                "mean_iou_engine_funnel_bottle_outside_band": float(np.nanmean(iou_from_confusion(cm_out[b])[1:4])),
-                "iou_outside_band": {
-                    c: (None if not np.isfinite(v) else float(v)) for c, v in zip(CLASSES, iou_from_confusion(cm_out[b]))
-                },
+                "mean_iou_engine_funnel_bottle_outside_band": float(np.nanmean(iou_out[b][1:4])),
+                "iou_outside_band": {c: (None if not np.isfinite(v) else float(v)) for c, v in zip(CLASSES, iou_out[b])},
             }
             for b in args.band
         ],

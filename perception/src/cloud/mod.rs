@@ -34,7 +34,7 @@ pub struct Viewpoint {
     /// roll that is -y; for a world-frame fused cloud it is +z).
     pub up: Unit<Vector3<f64>>,
     /// The field of view the points were measured in, in the cloud frame, when known (a single frame's
-    /// cameras; for a fused map, the latest frame's).
+    /// cameras; a fused map has none: it holds what many views saw).
     #[serde(default)]
     pub field_of_view: Option<FieldOfView>,
 }

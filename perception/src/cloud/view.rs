@@ -16,13 +16,17 @@ pub struct ViewCameraPose {
 impl ViewCameraPose {
     /// True when `p_cloud` is in front of the camera and projects at least `margin_px` inside its image.
     pub fn sees(&self, p_cloud: &Point3<f64>, margin_px: f64) -> bool {
-        let p = self.t_camera_cloud * p_cloud;
+        self.sees_in_camera(&(self.t_camera_cloud * p_cloud), margin_px)
+    }
+
+    /// [`ViewCameraPose::sees`] for a point already in the camera frame.
+    fn sees_in_camera(&self, p: &Point3<f64>, margin_px: f64) -> bool {
         // Far outside the image the distortion polynomial can fold a point back in: test the normalised ray
         // against a generous bound first.
         if p.z <= 1e-6 || (p.x / p.z).abs() > 2.0 || (p.y / p.z).abs() > 2.0 {
             return false;
         }
-        self.camera.project(&p).is_some_and(|px| {
+        self.camera.project(p).is_some_and(|px| {
             px.x >= margin_px
                 && px.y >= margin_px
                 && px.x <= self.camera.width() as f64 - 1.0 - margin_px
@@ -49,27 +53,18 @@ impl FieldOfView {
     /// True when the sensor could have measured `p_cloud` (cloud frame): in range of the depth camera and inside
     /// both images by `margin_px`. Occlusion is not considered.
     pub fn contains(&self, p_cloud: &Point3<f64>, margin_px: f64) -> bool {
-        let z = (self.depth.t_camera_cloud * p_cloud).z;
-        z >= self.depth_range_m.0
-            && z <= self.depth_range_m.1
-            && self.depth.sees(p_cloud, margin_px)
+        let p_depth = self.depth.t_camera_cloud * p_cloud;
+        p_depth.z >= self.depth_range_m.0
+            && p_depth.z <= self.depth_range_m.1
+            && self.depth.sees_in_camera(&p_depth, margin_px)
             && self.colour.is_none_or(|c| c.sees(p_cloud, margin_px))
-    }
-
-    /// The same field of view for a cloud expressed in another frame: `p_new = t_new_cloud * p_cloud`.
-    pub fn moved(&self, t_new_cloud: &Isometry3<f64>) -> Self {
-        let m = |c: ViewCameraPose| ViewCameraPose {
-            t_camera_cloud: c.t_camera_cloud * t_new_cloud.inverse(),
-            ..c
-        };
-        Self { depth: m(self.depth), colour: self.colour.map(m), ..*self }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Translation3, Vector3};
+    use nalgebra::Translation3;
 
     fn kinect_like() -> CameraModel {
         robots::Kinect1Rig::nominal().ir
@@ -99,11 +94,5 @@ mod tests {
         let both = FieldOfView { colour: Some(colour), ..fov };
         let left = cam.unproject(nalgebra::Point2::new(20.0, 240.0), 1.0);
         assert!(fov.contains(&left, 2.0) && !both.contains(&left, 2.0));
-        // Moving the cloud frame moves the field of view with it.
-        let t = Isometry3::new(Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.2, 0.1, -0.3));
-        let moved = both.moved(&t);
-        for p in [centre, left, edge, Point3::new(0.05, 0.02, 1.5)] {
-            assert_eq!(moved.contains(&(t * p), 2.0), both.contains(&p, 2.0));
-        }
     }
 }

@@ -155,6 +155,15 @@ fn check(source: &[Point3<f64>], target: &IcpTarget, params: &IcpParams) -> Resu
     if !(0.0..1.0).contains(&params.trim_fraction) {
         return bad("trim_fraction", params.trim_fraction, "must be in [0, 1)");
     }
+    if let Some(a) = params.rotation_axis_source {
+        if !(a.iter().all(|c| c.is_finite()) && a.norm() > 1e-9) {
+            return bad(
+                "rotation_axis_source",
+                a.norm(),
+                "the rotation axis must be a non-zero, finite vector",
+            );
+        }
+    }
     Ok(())
 }
 
@@ -387,16 +396,8 @@ fn icp_in_pool(
     let mut at_pose: Option<Evaluation> = None;
     let mut iterations = 0;
     let mut converged = false;
-    let axis_source = match params.rotation_axis_source {
-        Some(a) => Some(Unit::try_new(a, 1e-9).filter(|u| u.iter().all(|c| c.is_finite())).ok_or(
-            IcpError::InvalidParameter {
-                name: "rotation_axis_source",
-                value: a.norm(),
-                why: "the rotation axis must be a non-zero, finite vector",
-            },
-        )?),
-        None => None,
-    };
+    // Checked non-zero and finite by `check`.
+    let axis_source = params.rotation_axis_source.map(Unit::new_normalize);
     let needed = match (params.method, axis_source) {
         (IcpMethod::PointToPlane, None) => 6,
         (IcpMethod::PointToPlane, Some(_)) => 4,

@@ -351,9 +351,8 @@ impl SegIcp {
             } else {
                 &fine_stages[..]
             };
-            let (r, t) = self
-                .refine(&h, object, &fine_src, &fine_scene, &viewpoint, stages, &fine_stages)
-                .map_err(icp_err)?;
+            let (r, t) =
+                self.refine(&h, object, &fine_src, &fine_scene, &viewpoint, stages).map_err(icp_err)?;
             times.add(&t);
             warm_ms = ms(t0);
             if let Some(r) = r {
@@ -485,7 +484,7 @@ impl SegIcp {
         let mut refined: Vec<Refined> = Vec::with_capacity(refine.len() + 1);
         for (r, t) in refine
             .par_iter()
-            .map(|h| self.refine(h, object, &fine_src, &fine_scene, &viewpoint, &fine_stages, &fine_stages))
+            .map(|h| self.refine(h, object, &fine_src, &fine_scene, &viewpoint, &fine_stages))
             .collect::<Result<Vec<_>, _>>()
             .map_err(icp_err)?
         {
@@ -518,8 +517,7 @@ impl SegIcp {
     }
 
     /// Render-at-pose + fine ICP rounds, then the selection metric. `None` when the model is not visible. The
-    /// first round runs `first_stages`, later rounds the last of the `fine` stages.
-    #[allow(clippy::too_many_arguments)]
+    /// first round runs `first_stages` (the fine stages, or their last), later rounds the last of them.
     fn refine(
         &self,
         h: &Hypothesis,
@@ -528,7 +526,6 @@ impl SegIcp {
         fine_scene: &IcpTarget,
         viewpoint: &Viewpoint,
         first_stages: &[IcpParams],
-        fine: &[IcpParams],
     ) -> Result<(Option<Refined>, RefineTimes), crate::icp::IcpError> {
         let p = &self.params;
         let mut times = RefineTimes::default();
@@ -537,7 +534,8 @@ impl SegIcp {
         let mut last = None;
         let mut rendered = 0;
         for round in 0..p.fine_rounds.max(1) {
-            let stages = if round == 0 { first_stages } else { &fine[fine.len().saturating_sub(1)..] };
+            let stages =
+                if round == 0 { first_stages } else { &first_stages[first_stages.len().saturating_sub(1)..] };
             let t0 = Instant::now();
             let mut surface = object.render_from(&t, viewpoint, p.refine_spacing_m);
             rendered = surface.points.len();
