@@ -2,7 +2,9 @@
 //! the median over `N` runs (second argument, default 20) of building the target (kd-tree, normals when the case
 //! has none), of ICP alone on the built target, and of the whole call as the bench times it, ms; plus the
 //! iterations, the error against the truth and the returned pose to 1e-12 (to compare builds' answers).
-//! The first argument filters the cases by substring (comma-separated; default "crop,150k scene ->").
+//! The first argument filters the cases by substring (comma-separated; default "crop,150k scene ->"); a third,
+//! a coarse start in mm (`IcpParams::approximate_until_step_m`, default 0: the peer protocol), and a fourth,
+//! `projective`, its projective association where the case's target has a render camera.
 //! `RAYON_NUM_THREADS=1` for single-thread figures; run it under `perf record -g` for profiles.
 //!
 //!     cargo run --release -p perception --example icp_profile -- "crop" 20
@@ -10,9 +12,9 @@
 use std::time::Instant;
 
 use perception::cloud::{estimate_normals, NormalParams, PointCloud};
-use perception::icp::{icp, IcpMethod, IcpTarget};
+use perception::icp::{icp, IcpMethod, IcpParams, IcpTarget};
 use perception::registration::bench::{
-    case_error, case_selected, peer_icp_params, register_case, IcpBenchCases, ICP_CASES,
+    case_error, case_selected, peer_icp_params, register_case_with, IcpBenchCases, ICP_CASES,
 };
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -28,6 +30,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(String::from)
         .collect();
     let runs: usize = std::env::args().nth(2).map(|s| s.parse()).transpose()?.unwrap_or(20);
+    let coarse_mm: f64 = std::env::args().nth(3).map(|s| s.parse()).transpose()?.unwrap_or(0.0);
+    let projective = std::env::args().nth(4).is_some_and(|s| s == "projective");
+    let coarse_max_points: usize = std::env::args().nth(5).map(|s| s.parse()).transpose()?.unwrap_or(0);
     let cases = IcpBenchCases::build(1, 1, 7)?;
     for (name, variants) in ICP_CASES {
         if !case_selected(name, Some(&filter)) {
@@ -44,10 +49,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 } else {
                     None
                 };
-                Ok(IcpTarget::new(case.target_points.clone(), normals)?)
+                let t = IcpTarget::new(case.target_points.clone(), normals)?;
+                Ok(match (&case.target_view, projective) {
+                    (Some(v), true) => t.with_view(v)?,
+                    _ => t,
+                })
             };
             let target = build()?;
-            let params = peer_icp_params(method);
+            let params = IcpParams {
+                approximate_until_step_m: coarse_mm * 1e-3,
+                projective_coarse: projective,
+                coarse_max_points,
+                ..peer_icp_params(method)
+            };
             let (mut tb, mut ti, mut tw) = (vec![], vec![], vec![]);
             let mut last = None;
             for _ in 0..runs.max(1) {
@@ -58,7 +72,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let t0 = Instant::now();
                 let r = icp(&case.source, &target, &case.init, &params)?;
                 ti.push(t0.elapsed().as_secs_f64() * 1e3);
-                let (ms, r2) = register_case(case, method)?;
+                let (ms, r2) = register_case_with(case, &params)?;
                 tw.push(ms);
                 assert_eq!(r.t_target_source, r2.t_target_source);
                 last = Some(r);

@@ -94,6 +94,19 @@ pub struct ViewCamera {
 }
 
 impl ViewCamera {
+    /// This camera at `t_object_view` (its pose in the object frame) as the view of a projective ICP
+    /// association ([`crate::icp::IcpTarget::with_view`]) of what it rendered.
+    pub fn projective(&self, t_object_view: &Isometry3<f64>) -> crate::icp::ProjectiveView {
+        crate::icp::ProjectiveView {
+            t_target_view: *t_object_view,
+            width: self.width,
+            height: self.height,
+            focal_px: self.focal_px,
+            cx_px: self.cx(),
+            cy_px: self.cy(),
+        }
+    }
+
     fn cx(&self) -> f64 {
         (self.width as f64 - 1.0) * 0.5
     }

@@ -4,10 +4,12 @@
 mod error;
 pub(crate) mod kdtree;
 mod params;
+mod projective;
 mod solve;
 mod target;
 
 pub use error::IcpError;
 pub use params::{IcpMethod, IcpParams, IcpResult, RobustKernel};
+pub use projective::ProjectiveView;
 pub use solve::{evaluate, icp, icp_schedule, Evaluation};
 pub use target::IcpTarget;

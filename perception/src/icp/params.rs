@@ -91,6 +91,17 @@ pub struct IcpParams {
     /// pulls as well as the nearest and costs a fraction of an exact search. 0: exact from the first pass.
     #[serde(default)]
     pub approximate_until_step_m: f64,
+    /// During the coarse start (`approximate_until_step_m`), associate projectively when the target has a view
+    /// ([`super::IcpTarget::with_view`], e.g. a ray-cast candidate's render camera): each source point is paired
+    /// with the nearest target point among those seen in the 3x3 pixels about its projection, an O(1) lookup
+    /// instead of a kd-tree descent, and the pair seeds the exact search that follows (as its hint). Targets
+    /// without a view use the kd-tree descent. The exact passes and the stop test are unchanged.
+    #[serde(default)]
+    pub projective_coarse: bool,
+    /// During the coarse start, use at most this many source points (an even stride over them): far from the
+    /// solution a few thousand points pull as well as all of them. 0 (default): all.
+    #[serde(default)]
+    pub coarse_max_points: usize,
     /// Anderson acceleration of the iteration with this many previous iterates (0: off): each pose is the
     /// combination of the last plain ICP iterates that best cancels their residuals, kept only when its truncated
     /// energy (mean of min(d², gate²) over the source) does not rise, else the plain step is taken (one more
@@ -123,6 +134,8 @@ impl Default for IcpParams {
             robust: RobustKernel::Huber { k_m: 0.005 },
             approximate_nearest: false,
             approximate_until_step_m: 0.0,
+            projective_coarse: false,
+            coarse_max_points: 0,
             anderson_history: 0,
             rotation_axis_source: None,
         }

@@ -55,6 +55,23 @@ fn morton_sorted(points: &[Point3<f64>]) -> Vec<Point3<f64>> {
     keys.iter().map(|&(_, i)| points[i as usize]).collect()
 }
 
+/// How a pass finds each source point's correspondence.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Association {
+    /// The nearest target point within the gate (kd-tree search).
+    Exact,
+    /// A near one: kd-tree descent to the query's leaf, no backtracking.
+    Approximate,
+    /// The nearest among the target points seen about the query's projection into the target's view.
+    Projective,
+}
+
+impl Association {
+    fn is_exact(self) -> bool {
+        self == Association::Exact
+    }
+}
+
 /// Inlier statistics of a pose, over the source points.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Evaluation {
@@ -73,14 +90,16 @@ fn correspond(
     target: &IcpTarget,
     t_target_source: &Isometry3<f64>,
     max_d2: f64,
-    approximate: bool,
+    association: Association,
 ) -> Vec<Option<(u32, f64)>> {
     let one = |s: &Point3<f64>| {
         let p = t_target_source * s;
-        let hit = if approximate {
-            target.nearest_approx_within(&p, max_d2)
-        } else {
-            target.nearest_within(&p, max_d2)
+        let hit = match association {
+            Association::Exact => target.nearest_within(&p, max_d2),
+            Association::Approximate => target.nearest_approx_within(&p, max_d2),
+            Association::Projective => {
+                target.nearest_projective(&p, max_d2).map(|(_, _, d2, at)| (target.original_index(at), d2))
+            }
         };
         hit.map(|(j, d2)| (j as u32, d2))
     };
@@ -283,7 +302,7 @@ fn fused_pass(
     c: &Point3<f64>,
     params: &IcpParams,
     hints: &mut [u32],
-    approximate: bool,
+    association: Association,
 ) -> Sums {
     let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
     let tgt = target.points();
@@ -292,12 +311,20 @@ fn fused_pass(
         let mut acc = Sums::zero();
         for (s, hint) in pts.iter().zip(hints.iter_mut()) {
             let p = t * s;
-            if approximate {
+            if association == Association::Approximate {
                 if let Some((j, d2)) = target.nearest_approx_within(&p, max_d2) {
                     acc.inliers += 1;
                     acc.sum_d2 += d2;
                     let n = normals.map_or_else(Vector3::z, |n| n[j]);
                     acc.push(params, &p, &tgt[j], &n, d2, c);
+                }
+            } else if association == Association::Projective {
+                // The pair found seeds the next exact search of this point (its hint).
+                if let Some((q, n, d2, at)) = target.nearest_projective(&p, max_d2) {
+                    *hint = at;
+                    acc.inliers += 1;
+                    acc.sum_d2 += d2;
+                    acc.push(params, &p, &q, &n.unwrap_or_else(Vector3::z), d2, c);
                 }
             } else if let Some((q, n, d2)) = target.nearest_point_hinted(&p, max_d2, hint) {
                 acc.inliers += 1;
@@ -325,10 +352,10 @@ fn trimmed_pass(
     c: &Point3<f64>,
     params: &IcpParams,
     needed: usize,
-    approximate: bool,
+    association: Association,
 ) -> Sums {
     let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
-    let pairs = correspond(source, target, t, max_d2, approximate);
+    let pairs = correspond(source, target, t, max_d2, association);
     let ev = stats(&pairs);
     let mut d2: Vec<f64> = pairs.iter().flatten().map(|&(_, d)| d).collect();
     let mut limit = f64::INFINITY;
@@ -405,6 +432,13 @@ fn icp_in_pool(
     };
     // Last pass's correspondences, one buffer per call (not per iteration).
     let mut hints = vec![u32::MAX; if params.trim_fraction > 0.0 { 0 } else { source.len() }];
+    // The coarse passes' source: every k-th point (the Morton order makes that an even spread), when capped.
+    let coarse_source: Option<Vec<Point3<f64>>> =
+        (coarse && params.coarse_max_points > 0 && source.len() > params.coarse_max_points).then(|| {
+            let k = source.len().div_ceil(params.coarse_max_points);
+            source.iter().step_by(k).copied().collect()
+        });
+    let mut coarse_hints = vec![u32::MAX; coarse_source.as_ref().map_or(0, |c| c.len())];
     let mut aa = (params.anderson_history > 0)
         .then(|| Anderson::new(params.anderson_history, init_t_target_source, &centroid_source));
     // With Anderson acceleration: the truncated energy (mean of min(d², gate²) over the source) of the last
@@ -417,17 +451,28 @@ fn icp_in_pool(
     while iterations < params.max_iterations {
         // Linearise about the moved source centroid, for conditioning.
         let c = t * centroid_source;
-        let approximate = params.approximate_nearest || coarse;
-        let mut sums = if params.trim_fraction > 0.0 {
-            trimmed_pass(source, target, &t, &c, params, needed, approximate)
+        let association = if coarse && params.projective_coarse && target.has_view() {
+            Association::Projective
+        } else if coarse || params.approximate_nearest {
+            Association::Approximate
         } else {
-            fused_pass(source, target, &t, &c, params, &mut hints, approximate)
+            Association::Exact
         };
-        let ev = sums.evaluation(source.len());
+        let (pass_source, pass_hints) = match (&coarse_source, coarse) {
+            (Some(cs), true) => (&cs[..], &mut coarse_hints[..]),
+            _ => (source, &mut hints[..]),
+        };
+        let mut sums = if params.trim_fraction > 0.0 {
+            trimmed_pass(pass_source, target, &t, &c, params, needed, association)
+        } else {
+            fused_pass(pass_source, target, &t, &c, params, pass_hints, association)
+        };
+        let n_pass = pass_source.len();
+        let ev = sums.evaluation(n_pass);
         // Approximate passes do not give exact metrics, so they are never reported.
-        at_pose = (!approximate).then_some(ev);
+        at_pose = association.is_exact().then_some(ev);
         if let Some(aa) = aa.as_mut() {
-            let energy = (sums.sum_d2 + (source.len() - sums.inliers) as f64 * gate2) / source.len() as f64;
+            let energy = (sums.sum_d2 + (n_pass - sums.inliers) as f64 * gate2) / n_pass as f64;
             if energy > accepted_energy {
                 if let Some(f) = fallback.take() {
                     // The extrapolated pose is worse than the last one: take the plain step instead.
@@ -483,6 +528,10 @@ fn icp_in_pool(
         if coarse && trans + rot * radius < params.approximate_until_step_m {
             coarse = false;
             prev = None;
+            // Energies of the capped coarse source and of the whole one are not comparable.
+            if coarse_source.is_some() {
+                accepted_energy = f64::INFINITY;
+            }
         }
         if rot < params.min_step_rad && trans < params.min_step_m {
             converged = true;
@@ -732,6 +781,65 @@ mod tests {
     fn err(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
         let d = a.inverse() * b;
         (d.translation.vector.norm() * 1e3, d.rotation.angle().to_degrees())
+    }
+
+    /// The part rendered from 1 m (the target, with its render camera as the view) and a noisy render of it from
+    /// 8° and 3 cm away (the source), moved by the inverse of the pose ICP should find.
+    fn rendered_setup() -> (Vec<Point3<f64>>, IcpTarget, Isometry3<f64>) {
+        use crate::candidates::{render_visible, ViewCamera};
+        use crate::test_shapes::look_at;
+        let mesh = PreparedMesh::new("part", &part_mesh()).unwrap();
+        let cam = ViewCamera { width: 200, height: 200, focal_px: 500.0 };
+        let t_object_view = look_at(Point3::new(0.6, -0.5, 0.6), Point3::origin());
+        let tgt = render_visible(&mesh, &t_object_view, &cam);
+        let target = IcpTarget::new(tgt.points, Some(tgt.normals))
+            .unwrap()
+            .with_view(&cam.projective(&t_object_view))
+            .unwrap();
+        let src = render_visible(&mesh, &look_at(Point3::new(0.62, -0.42, 0.64), Point3::origin()), &cam);
+        let t_target_source =
+            Isometry3::new(Vector3::new(0.02, -0.01, 0.01), Vector3::new(0.04, -0.05, 0.06));
+        let inv = t_target_source.inverse();
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let n = Normal::new(0.0, 0.0008).unwrap();
+        let source =
+            src.points.iter().map(|p| inv * p + Vector3::from_fn(|_, _| n.sample(&mut rng))).collect();
+        (source, target, t_target_source)
+    }
+
+    #[test]
+    fn a_projective_coarse_start_ends_at_the_exact_runs_pose() {
+        let (src, tgt, truth) = rendered_setup();
+        assert!(tgt.has_view() && src.len() > 5000, "{} source points", src.len());
+        let exact = unweighted(IcpMethod::PointToPlane);
+        let a = icp(&src, &tgt, &Isometry3::identity(), &exact).unwrap();
+        for cap in [0, 1000] {
+            let p = IcpParams {
+                approximate_until_step_m: 0.001,
+                projective_coarse: true,
+                coarse_max_points: cap,
+                ..exact
+            };
+            let b = icp(&src, &tgt, &Isometry3::identity(), &p).unwrap();
+            assert!(b.converged);
+            let (mm, deg) = err(&a.t_target_source, &b.t_target_source);
+            assert!(mm < 0.02 && deg < 0.01, "cap {cap}: {mm:.4} mm {deg:.4} deg from the exact run");
+            let (mm, deg) = err(&b.t_target_source, &truth);
+            assert!(mm < 1.0 && deg < 0.2, "cap {cap}: error {mm:.3} mm {deg:.3} deg");
+            // Exact metrics at the returned pose.
+            let ev = evaluate(&src, &tgt, &b.t_target_source, exact.max_correspondence_m);
+            assert_eq!(ev.inliers, b.inliers);
+        }
+        // Without a view the same parameters fall back to the kd-tree descent: the approximate coarse start's
+        // answer, bit for bit.
+        let (sp, tn) = (tgt.points().to_vec(), tgt.normals().map(|n| n.to_vec()));
+        let plain = IcpTarget::new(sp, tn).unwrap();
+        let p = IcpParams { approximate_until_step_m: 0.001, projective_coarse: true, ..exact };
+        let q = IcpParams { projective_coarse: false, ..p };
+        assert_eq!(
+            icp(&src, &plain, &Isometry3::identity(), &p).unwrap(),
+            icp(&src, &plain, &Isometry3::identity(), &q).unwrap()
+        );
     }
 
     #[test]

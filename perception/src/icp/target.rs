@@ -1,6 +1,7 @@
 //! An ICP target: points, optional normals and a kd-tree built once and reused by every registration against it.
 
 use super::kdtree::KdTree3;
+use super::projective::{ProjectiveIndex, ProjectiveView};
 use super::IcpError;
 use nalgebra::{Point3, Vector3};
 
@@ -13,13 +14,21 @@ pub struct IcpTarget {
     /// reads the normal of a correspondence next to the coordinates its search just scanned.
     tree_normals: Option<Vec<Vector3<f64>>>,
     tree: KdTree3,
+    /// Projective association into a camera that saw the target (see [`IcpTarget::with_view`]); keys are tree
+    /// positions.
+    view: Option<ProjectiveIndex>,
 }
+
+/// A projective correspondence: the target point, its normal (when the target has normals), the squared
+/// distance (m²) and the point's tree position.
+pub(crate) type ProjectivePair = (Point3<f64>, Option<Vector3<f64>>, f64, u32);
 
 impl std::fmt::Debug for IcpTarget {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("IcpTarget")
             .field("points", &self.points.len())
             .field("normals", &self.normals.is_some())
+            .field("view", &self.view.is_some())
             .finish()
     }
 }
@@ -51,7 +60,47 @@ impl IcpTarget {
         }
         let tree = KdTree3::new(&arrays);
         let tree_normals = normals.as_ref().map(|n| tree.order().iter().map(|&i| n[i as usize]).collect());
-        Ok(Self { points, normals, tree_normals, tree })
+        Ok(Self { points, normals, tree_normals, tree, view: None })
+    }
+
+    /// The same target with a camera that sees it (e.g. the render camera of a ray-cast candidate), for the
+    /// projective association of coarse ICP passes ([`super::IcpParams::projective_coarse`]): each point is
+    /// indexed at the pixel it projects to, the front-most one per pixel.
+    ///
+    /// # Errors
+    /// [`IcpError::InvalidParameter`] for an empty (0 pixels), too large (over 8192 pixels a side) or
+    /// non-finite view.
+    pub fn with_view(mut self, view: &ProjectiveView) -> Result<Self, IcpError> {
+        let tree = &self.tree;
+        self.view =
+            Some(ProjectiveIndex::new(view, (0..self.points.len()).map(|at| (at as u32, tree.point(at))))?);
+        Ok(self)
+    }
+
+    /// The index in [`IcpTarget::points`] of tree position `at`.
+    #[inline]
+    pub(crate) fn original_index(&self, at: u32) -> usize {
+        self.tree.order()[at as usize] as usize
+    }
+
+    /// Whether the target has a view for projective association ([`IcpTarget::with_view`]).
+    pub fn has_view(&self) -> bool {
+        self.view.is_some()
+    }
+
+    /// Projective correspondence of `p` (target frame): among the target points indexed in the 3x3 pixels about
+    /// `p`'s projection into the target's view, the nearest within `sqrt(max_d2)`, as its coordinates, normal,
+    /// squared distance and tree position (a search hint for [`IcpTarget::nearest_within_hinted`]). `None`
+    /// without a view, behind or outside it, or beyond the gate. Not the nearest target point in general.
+    #[inline]
+    pub(crate) fn nearest_projective(
+        &self,
+        p: &Point3<f64>,
+        max_d2: f64,
+    ) -> Option<ProjectivePair> {
+        let view = self.view.as_ref()?;
+        let (at, [x, y, z], d2) = view.nearest_within(p, max_d2, |at| self.tree.point(at as usize))?;
+        Some((Point3::new(x, y, z), self.tree_normals.as_ref().map(|n| n[at as usize]), d2, at))
     }
 
     /// Target points.

@@ -14,7 +14,7 @@ use crate::candidates::{
     look_at_rotation, render_visible, sample_surface, CandidateParams, PreparedMesh, ViewCamera,
 };
 use crate::cloud::{estimate_normals, write_ply_file, NormalParams, PointCloud};
-use crate::icp::{icp, IcpError, IcpMethod, IcpParams, IcpResult, IcpTarget, RobustKernel};
+use crate::icp::{icp, IcpError, IcpMethod, IcpParams, IcpResult, IcpTarget, ProjectiveView, RobustKernel};
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -268,6 +268,10 @@ pub struct IcpCase {
     pub init: Isometry3<f64>,
     /// True `t_target_source`.
     pub truth: Isometry3<f64>,
+    /// The camera the target was rendered from, when it was (ray-cast model surfaces): what projective
+    /// association ([`IcpParams::projective_coarse`]) looks the correspondences up in. Open3D gets no such
+    /// thing (a PLY cloud).
+    pub target_view: Option<ProjectiveView>,
 }
 
 type Trial = IcpCase;
@@ -300,6 +304,7 @@ fn scene_onto_model(
         target_normals: model.1.clone(),
         init: Isometry3::identity(),
         truth: truth_scene.inverse(),
+        target_view: None,
     }
 }
 
@@ -345,6 +350,7 @@ pub fn case_candidate_to_150k_scene(
         target_normals: vec![],
         init: Isometry3::identity(),
         truth: truth_scene,
+        target_view: None,
     }
 }
 
@@ -353,10 +359,17 @@ pub fn case_candidate_to_150k_scene(
 pub fn case_crop_vs_candidate(model: &ObjectModel, mesh: &PreparedMesh, rng: &mut ChaCha8Rng) -> IcpCase {
     let (crop, t_camera_object) = synthetic_engine_crop(rng, mesh);
     let source = super::stride_cap(crop.points, 20_000);
-    let cand = model.render_from(&t_camera_object, &crop.viewpoint, 0.002);
+    let (cand, view) = model.render_from_view(&t_camera_object, &crop.viewpoint, 0.002);
     let off = random_pose(rng, 5.0, 0.02);
     let truth = t_camera_object.inverse();
-    IcpCase { source, target_points: cand.points, target_normals: cand.normals, init: off * truth, truth }
+    IcpCase {
+        source,
+        target_points: cand.points,
+        target_normals: cand.normals,
+        init: off * truth,
+        truth,
+        target_view: Some(view),
+    }
 }
 
 /// The PLY files of one exported case.
@@ -422,6 +435,8 @@ pub fn peer_icp_params(method: IcpMethod) -> IcpParams {
         robust: RobustKernel::None,
         approximate_nearest: false,
         approximate_until_step_m: 0.0,
+        projective_coarse: false,
+        coarse_max_points: 0,
         anderson_history: 0,
         rotation_axis_source: None,
     }
@@ -452,7 +467,11 @@ pub fn register_case_with(case: &IcpCase, params: &IcpParams) -> Result<(f64, Ic
         vec![]
     };
     let normals = (!normals.is_empty()).then_some(normals);
-    let target = IcpTarget::new(case.target_points.clone(), normals)?;
+    let mut target = IcpTarget::new(case.target_points.clone(), normals)?;
+    if let (true, Some(view)) = (params.projective_coarse, &case.target_view) {
+        // Indexing the render camera's pixels is part of the timed call, as the kd-tree is.
+        target = target.with_view(view)?;
+    }
     let r = icp(&case.source, &target, &case.init, params)?;
     Ok((t0.elapsed().as_secs_f64() * 1e3, r))
 }

@@ -5,6 +5,7 @@ use crate::candidates::{
     look_at_rotation, render_visible, CandidateParams, CandidateSet, PreparedMesh, ViewCamera, VisibleSurface,
 };
 use crate::cloud::Viewpoint;
+use crate::icp::ProjectiveView;
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use scenes::{ObjectClass, ObjectKind, TriMesh};
 use serde::{Deserialize, Serialize};
@@ -122,6 +123,17 @@ impl ObjectModel {
         viewpoint: &Viewpoint,
         spacing_m: f64,
     ) -> VisibleSurface {
+        self.render_from_view(t_cloud_object, viewpoint, spacing_m).0
+    }
+
+    /// [`ObjectModel::render_from`] with the render camera as a [`ProjectiveView`] in the object frame (for
+    /// projective ICP association against the rendered surface, [`crate::icp::IcpTarget::with_view`]).
+    pub fn render_from_view(
+        &self,
+        t_cloud_object: &Isometry3<f64>,
+        viewpoint: &Viewpoint,
+        spacing_m: f64,
+    ) -> (VisibleSurface, ProjectiveView) {
         let centre = t_cloud_object * self.mesh.centre();
         let forward = centre - viewpoint.origin;
         let dist = forward.norm().max(self.mesh.radius() * 1.05);
@@ -135,6 +147,7 @@ impl ObjectModel {
         let size = (2.0 * focal_px * half_angle.tan() + 6.0).ceil().clamp(8.0, 640.0) as u32;
         let fit = (size as f64 * 0.5 - 2.0) / half_angle.tan().max(1e-9);
         let camera = ViewCamera { width: size, height: size, focal_px: focal_px.min(fit) };
-        render_visible(&self.mesh, &(t_cloud_object.inverse() * t_cloud_view), &camera)
+        let t_object_view = t_cloud_object.inverse() * t_cloud_view;
+        (render_visible(&self.mesh, &t_object_view, &camera), camera.projective(&t_object_view))
     }
 }

@@ -76,6 +76,15 @@ pub struct IcpBenchArgs {
     /// correspondences in every pass, as Open3D.
     #[arg(long, default_value_t = 0.0)]
     pub coarse_step_mm: f64,
+    /// Side-by-side only, with `--coarse-step-mm`: the coarse passes associate projectively where the target was
+    /// rendered from a known camera (the crop case's candidate; `IcpParams::projective_coarse`), the render
+    /// camera's pixel index built inside the timed call. Other cases keep the kd-tree descent.
+    #[arg(long)]
+    pub projective: bool,
+    /// Side-by-side only, with `--coarse-step-mm`: the coarse passes use at most this many source points (an
+    /// even stride; `IcpParams::coarse_max_points`). 0 (default): all.
+    #[arg(long, default_value_t = 0)]
+    pub coarse_max_points: usize,
     /// Side-by-side only: Anderson acceleration with this history for our point-to-point rows
     /// (`IcpParams::anderson_history`; point-to-plane rows never use it). 0 (default): off.
     #[arg(long, default_value_t = 0)]
@@ -90,6 +99,8 @@ pub struct IcpBenchArgs {
 fn side_by_side_params(args: &IcpBenchArgs, method: IcpMethod) -> IcpParams {
     IcpParams {
         approximate_until_step_m: args.coarse_step_mm * 1e-3,
+        projective_coarse: args.projective,
+        coarse_max_points: args.coarse_max_points,
         anderson_history: if method == IcpMethod::PointToPoint { args.anderson } else { 0 },
         ..peer_icp_params(method)
     }
@@ -169,6 +180,22 @@ pub struct IcpBenchReport {
     pub open3d: Option<Vec<PeerRow>>,
     /// Open3D version reported by the peer script.
     pub open3d_version: Option<String>,
+    /// Our side's options in the side by side (beyond the peer protocol).
+    pub side_by_side_options: SideBySideOptions,
+}
+
+/// What our side of the Open3D side by side adds to the peer protocol (`--coarse-step-mm`, `--projective`,
+/// `--coarse-max-points`, `--anderson`).
+#[derive(Debug, Serialize)]
+pub struct SideBySideOptions {
+    /// Coarse start until steps below this, mm (0: none).
+    pub coarse_step_mm: f64,
+    /// Projective association in the coarse start where the target has a render camera.
+    pub projective: bool,
+    /// At most this many source points in the coarse start (0: all).
+    pub coarse_max_points: usize,
+    /// Anderson history on point-to-point (0: off).
+    pub anderson: usize,
 }
 
 /// SegICP on `n` rendered frames of the default scene's head sweep, cold and warm-started, alternating which
@@ -412,7 +439,13 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
         }
         None => (None, None),
     };
-    let report = IcpBenchReport { table, sequence, open3d, open3d_version };
+    let side_by_side_options = SideBySideOptions {
+        coarse_step_mm: args.coarse_step_mm,
+        projective: args.projective,
+        coarse_max_points: args.coarse_max_points,
+        anderson: args.anderson,
+    };
+    let report = IcpBenchReport { table, sequence, open3d, open3d_version, side_by_side_options };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
@@ -484,9 +517,12 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
         );
         if args.coarse_step_mm > 0.0 || args.anderson > 0 {
             println!(
-                "(ours: peer protocol plus a coarse start until steps < {} mm, Anderson acceleration with history {} \
+                "(ours: peer protocol plus a coarse start until steps < {} mm{}{}, Anderson acceleration with history {} \
                  on point-to-point; Open3D: its defaults)",
-                args.coarse_step_mm, args.anderson
+                args.coarse_step_mm,
+                if args.projective { ", projective association into the render camera where the target has one" } else { "" },
+                if args.coarse_max_points > 0 { format!(", at most {} source points", args.coarse_max_points) } else { String::new() },
+                args.anderson
             );
         }
         println!(
