@@ -93,11 +93,7 @@ impl IcpTarget {
     /// squared distance and tree position (a search hint for [`IcpTarget::nearest_within_hinted`]). `None`
     /// without a view, behind or outside it, or beyond the gate. Not the nearest target point in general.
     #[inline]
-    pub(crate) fn nearest_projective(
-        &self,
-        p: &Point3<f64>,
-        max_d2: f64,
-    ) -> Option<ProjectivePair> {
+    pub(crate) fn nearest_projective(&self, p: &Point3<f64>, max_d2: f64) -> Option<ProjectivePair> {
         let view = self.view.as_ref()?;
         let (at, [x, y, z], d2) = view.nearest_within(p, max_d2, |at| self.tree.point(at as usize))?;
         Some((Point3::new(x, y, z), self.tree_normals.as_ref().map(|n| n[at as usize]), d2, at))

@@ -31,7 +31,7 @@ use super::median;
 use crate::pipeline::capture::SimSession;
 
 /// Arguments of `dsr bench icp`.
-#[derive(Debug, Args)]
+#[derive(Clone, Debug, Args)]
 pub struct IcpBenchArgs {
     /// Trials per ICP case (a fresh pose each).
     #[arg(long, default_value_t = 20)]
@@ -89,9 +89,33 @@ pub struct IcpBenchArgs {
     /// (`IcpParams::anderson_history`; point-to-plane rows never use it). 0 (default): off.
     #[arg(long, default_value_t = 0)]
     pub anderson: usize,
+    /// Side-by-side only: our fast protocol, the options above at `--coarse-step-mm 1 --projective
+    /// --coarse-max-points 2500 --anderson 3` (each one given explicitly wins).
+    #[arg(long)]
+    pub fast: bool,
     /// Print one JSON object instead of the tables.
     #[arg(long)]
     pub json: bool,
+}
+
+impl IcpBenchArgs {
+    /// The arguments with `--fast` expanded into the options it stands for.
+    fn expanded(&self) -> Self {
+        let mut a = self.clone();
+        if a.fast {
+            if a.coarse_step_mm == 0.0 {
+                a.coarse_step_mm = 1.0;
+            }
+            a.projective = true;
+            if a.coarse_max_points == 0 {
+                a.coarse_max_points = 2500;
+            }
+            if a.anderson == 0 {
+                a.anderson = 3;
+            }
+        }
+        a
+    }
 }
 
 /// Our ICP parameters in the side-by-side: the peer protocol's, plus the coarse start and (point-to-point only)
@@ -413,6 +437,7 @@ fn side_by_side(
 
 /// Runs `dsr bench icp`.
 pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
+    let args = &args.expanded();
     let peers = if args.open3d {
         Some(find_peers(args).context(
             "--open3d: no peers found (icp_on_ply.py in ../shared/peers or --peers-dir, and a python with open3d: \
