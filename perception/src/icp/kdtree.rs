@@ -84,16 +84,15 @@ impl KdTree3 {
         // coordinates next to each other instead of through the index (1.5-2x faster builds).
         let mut items: Vec<([f64; 3], u32)> =
             points.iter().enumerate().map(|(i, p)| (*p, i as u32)).collect();
-        let mut nodes = Vec::new();
-        let mut cells = Vec::new();
-        let mut boxes = Vec::new();
+        let mut heap = Heap::default();
         let root = Cell { b: points.len() as u32, ..Cell::default() };
         if parallel {
-            build_split_in_two(&mut items, root, &mut nodes, &mut cells, &mut boxes);
+            build_split_in_two(&mut items, root, &mut heap);
         } else {
-            build(&mut items, 0, root, &mut nodes, &mut cells, &mut boxes);
+            build(&mut items, 0, root, &mut heap);
         }
         let order: Vec<u32> = items.iter().map(|&(_, i)| i).collect();
+        let Heap { nodes, cells, boxes } = heap;
         let mut leaf_of = vec![0u32; points.len()];
         // The scan leaf of a position: the first node on its path with at most LEAF points.
         for (k, c) in cells.iter().enumerate() {
@@ -354,26 +353,44 @@ fn ball_inside(q: &[f64; 3], d2: f64, c: &Cell) -> bool {
 /// Below this many points the tree is built on one thread.
 const PAR_BUILD_MIN: usize = 8192;
 
+/// The per-node arrays of a tree under construction, in heap order (node `k`'s children are `2k + 1`, `2k + 2`).
+#[derive(Default)]
+struct Heap {
+    nodes: Vec<Node>,
+    cells: Vec<Cell>,
+    boxes: Vec<[f64; 6]>,
+}
+
+impl Heap {
+    /// Grows the arrays to hold node `k` (new entries: no split, an unbounded cell, an inverted box).
+    fn ensure(&mut self, k: usize) {
+        if self.cells.len() <= k {
+            self.cells.resize(k + 1, Cell::default());
+            let inverted = [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ];
+            self.boxes.resize(k + 1, inverted);
+        }
+    }
+}
+
 /// [`build`] from the root, the two subtrees under it built in parallel (each into its own heap, then placed
 /// into the whole tree's): the same tree as the sequential build.
-fn build_split_in_two(
-    items: &mut [([f64; 3], u32)],
-    root: Cell,
-    nodes: &mut Vec<Node>,
-    cells: &mut Vec<Cell>,
-    boxes: &mut Vec<[f64; 6]>,
-) {
+fn build_split_in_two(items: &mut [([f64; 3], u32)], root: Cell, heap: &mut Heap) {
     if items.len() < PAR_BUILD_MIN {
-        build(items, 0, root, nodes, cells, boxes);
+        build(items, 0, root, heap);
         return;
     }
-    // The root alone: a leaf-sized limit would stop it, so split it here as `build` does.
-    let Some((m, left, right)) = split_node(items, 0, root, nodes, cells, boxes) else { return };
+    let Some((m, left, right)) = split_node(items, 0, root, heap) else { return };
     let (l, r) = items.split_at_mut(m);
-    type Heap = (Vec<Node>, Vec<Cell>, Vec<[f64; 6]>);
-    let sub = |items: &mut [([f64; 3], u32)], cell: Cell| -> Heap {
-        let mut h: Heap = (Vec::new(), Vec::new(), Vec::new());
-        build(items, 0, cell, &mut h.0, &mut h.1, &mut h.2);
+    let sub = |items: &mut [([f64; 3], u32)], cell: Cell| {
+        let mut h = Heap::default();
+        build(items, 0, cell, &mut h);
         h
     };
     let (hl, hr) = rayon::join(|| sub(l, left), || sub(r, right));
@@ -383,36 +400,20 @@ fn build_split_in_two(
         let level = (usize::BITS - 1 - (j + 1).leading_zeros()) as usize;
         ((g + 1) << level) - 1 + (j + 1 - (1 << level))
     };
-    for (g, (hn, hc, hb)) in [(1usize, hl), (2usize, hr)] {
-        for (j, c) in hc.into_iter().enumerate() {
+    for (g, sub) in [(1usize, hl), (2usize, hr)] {
+        for (j, (c, b)) in sub.cells.into_iter().zip(sub.boxes).enumerate() {
             let k = place(j, g);
-            ensure_cell(k, cells, boxes);
-            cells[k] = c;
-            boxes[k] = hb[j];
+            heap.ensure(k);
+            heap.cells[k] = c;
+            heap.boxes[k] = b;
         }
-        for (j, n) in hn.into_iter().enumerate() {
+        for (j, n) in sub.nodes.into_iter().enumerate() {
             let k = place(j, g);
-            if nodes.len() <= k {
-                nodes.resize(k + 1, Node::default());
+            if heap.nodes.len() <= k {
+                heap.nodes.resize(k + 1, Node::default());
             }
-            nodes[k] = n;
+            heap.nodes[k] = n;
         }
-    }
-}
-
-/// Grows `cells` and `boxes` to hold index `k` (new entries: an unbounded cell, an inverted box).
-fn ensure_cell(k: usize, cells: &mut Vec<Cell>, boxes: &mut Vec<[f64; 6]>) {
-    if cells.len() <= k {
-        cells.resize(k + 1, Cell::default());
-        let inverted = [
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        ];
-        boxes.resize(k + 1, inverted);
     }
 }
 
@@ -422,12 +423,10 @@ fn split_node(
     items: &mut [([f64; 3], u32)],
     k: usize,
     cell: Cell,
-    nodes: &mut Vec<Node>,
-    cells: &mut Vec<Cell>,
-    boxes: &mut Vec<[f64; 6]>,
+    heap: &mut Heap,
 ) -> Option<(usize, Cell, Cell)> {
-    ensure_cell(k, cells, boxes);
-    cells[k] = cell;
+    heap.ensure(k);
+    heap.cells[k] = cell;
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for (p, _) in items.iter() {
         for a in 0..3 {
@@ -435,7 +434,7 @@ fn split_node(
             hi[a] = hi[a].max(p[a]);
         }
     }
-    boxes[k] = [lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]];
+    heap.boxes[k] = [lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]];
     if items.len() <= SPLIT_LEAF {
         return None;
     }
@@ -448,10 +447,10 @@ fn split_node(
     let m = items.len() / 2;
     items.select_nth_unstable_by(m, |x, y| x.0[axis].total_cmp(&y.0[axis]));
     let split = items[m].0[axis];
-    if nodes.len() <= k {
-        nodes.resize(k + 1, Node::default());
+    if heap.nodes.len() <= k {
+        heap.nodes.resize(k + 1, Node::default());
     }
-    nodes[k] = Node { split, axis: axis as u8 };
+    heap.nodes[k] = Node { split, axis: axis as u8 };
     let mid = cell.a + m as u32;
     let mut left = Cell { b: mid, ..cell };
     left.hi[axis] = split;
@@ -460,18 +459,12 @@ fn split_node(
     Some((m, left, right))
 }
 
-fn build(
-    items: &mut [([f64; 3], u32)],
-    k: usize,
-    cell: Cell,
-    nodes: &mut Vec<Node>,
-    cells: &mut Vec<Cell>,
-    boxes: &mut Vec<[f64; 6]>,
-) {
-    if let Some((m, left, right)) = split_node(items, k, cell, nodes, cells, boxes) {
+/// Builds node `k` over `items` (tree positions `cell.a..cell.b`) and everything below it.
+fn build(items: &mut [([f64; 3], u32)], k: usize, cell: Cell, heap: &mut Heap) {
+    if let Some((m, left, right)) = split_node(items, k, cell, heap) {
         let (l, r) = items.split_at_mut(m);
-        build(l, 2 * k + 1, left, nodes, cells, boxes);
-        build(r, 2 * k + 2, right, nodes, cells, boxes);
+        build(l, 2 * k + 1, left, heap);
+        build(r, 2 * k + 2, right, heap);
     }
 }
 
