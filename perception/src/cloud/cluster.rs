@@ -6,10 +6,9 @@
 //! the crop's centroid (the initial translation of every candidate) and can win the selection when the real
 //! object is small in the crop. Connected components of occupied voxels split such patches off in O(N).
 
-use std::collections::HashMap;
-
 use nalgebra::{Point3, Vector3};
 
+use super::voxel::{floor_to_i64, VoxelMap};
 use super::PointCloud;
 
 /// Connected components of the occupied voxels of side `cell_m` (26-neighbourhood): points closer than
@@ -21,12 +20,14 @@ pub fn euclidean_clusters(cloud: &PointCloud, cell_m: f64) -> Vec<Vec<usize>> {
         return Vec::new();
     }
     let key = |p: &Point3<f64>| -> Option<[i64; 3]> {
-        let k = [(p.x / cell_m).floor(), (p.y / cell_m).floor(), (p.z / cell_m).floor()];
-        k.iter().all(|c| c.is_finite() && c.abs() < 1e15).then(|| k.map(|c| c as i64))
+        let k = [p.x / cell_m, p.y / cell_m, p.z / cell_m];
+        // |x| < 1e15 exactly when |floor(x)| < 1e15 but for x in (-1e15 - 1, -1e15), where floor reaches -1e15.
+        k.iter().all(|c| c.is_finite() && c.abs() < 1e15 && *c >= -1e15 + 1.0).then(|| k.map(floor_to_i64))
     };
     // Occupied cells, numbered in order of first appearance (deterministic).
     let mut cell_of_point: Vec<Option<usize>> = Vec::with_capacity(cloud.len());
-    let mut cells: HashMap<[i64; 3], usize> = HashMap::new();
+    // A fast hasher: SipHash on the cell keys was most of the crop stage on the fused map (27k points).
+    let mut cells: VoxelMap<[i64; 3], usize> = VoxelMap::default();
     let mut cell_keys: Vec<[i64; 3]> = Vec::new();
     for p in &cloud.points {
         let id = key(p).map(|k| {
@@ -60,7 +61,7 @@ pub fn euclidean_clusters(cloud: &PointCloud, cell_m: f64) -> Vec<Vec<usize>> {
             }
         }
     }
-    let mut cluster_of_root: HashMap<usize, usize> = HashMap::new();
+    let mut cluster_of_root: VoxelMap<usize, usize> = VoxelMap::default();
     let mut clusters: Vec<Vec<usize>> = Vec::new();
     for (i, c) in cell_of_point.iter().enumerate() {
         let Some(c) = *c else { continue };
