@@ -4,7 +4,9 @@
 //! iterations, the error against the truth and the returned pose to 1e-12 (to compare builds' answers).
 //! The first argument filters the cases by substring (comma-separated; default "crop,150k scene ->"); a third,
 //! a coarse start in mm (`IcpParams::approximate_until_step_m`, default 0: the peer protocol), and a fourth,
-//! `projective`, its projective association where the case's target has a render camera.
+//! `projective`, its projective association where the case's target has a render camera; a fifth caps the
+//! coarse source (`IcpParams::coarse_max_points`) and a sixth, `lazy`, estimates missing target normals on
+//! use in the whole-call timing (the "build" column estimates them all).
 //! `RAYON_NUM_THREADS=1` for single-thread figures; run it under `perf record -g` for profiles.
 //!
 //!     cargo run --release -p perception --example icp_profile -- "crop" 20
@@ -33,6 +35,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let coarse_mm: f64 = std::env::args().nth(3).map(|s| s.parse()).transpose()?.unwrap_or(0.0);
     let projective = std::env::args().nth(4).is_some_and(|s| s == "projective");
     let coarse_max_points: usize = std::env::args().nth(5).map(|s| s.parse()).transpose()?.unwrap_or(0);
+    let lazy = std::env::args().nth(6).is_some_and(|s| s == "lazy");
     let cases = IcpBenchCases::build(1, 1, 7)?;
     for (name, variants) in ICP_CASES {
         if !case_selected(name, Some(&filter)) {
@@ -72,7 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let t0 = Instant::now();
                 let r = icp(&case.source, &target, &case.init, &params)?;
                 ti.push(t0.elapsed().as_secs_f64() * 1e3);
-                let (ms, r2) = register_case_with(case, &params)?;
+                let (ms, r2) = register_case_with(case, &params, lazy)?;
                 tw.push(ms);
                 assert_eq!(r.t_target_source, r2.t_target_source);
                 last = Some(r);

@@ -5,7 +5,7 @@ mod cluster;
 mod crop;
 mod depth;
 mod error;
-mod normals;
+pub(crate) mod normals;
 mod outliers;
 mod ply;
 mod view;

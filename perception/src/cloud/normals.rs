@@ -3,7 +3,7 @@
 
 use super::{CloudError, PointCloud};
 use crate::icp::kdtree::KdTree3;
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Point3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -28,20 +28,7 @@ impl Default for NormalParams {
 /// viewpoint origin. A point with fewer than 3 neighbours, or whose neighbours are collinear, gets the unit
 /// vector towards the viewpoint.
 pub fn estimate_normals(cloud: &PointCloud, params: &NormalParams) -> Result<Vec<Vector3<f64>>, CloudError> {
-    if !(params.radius_m > 0.0 && params.radius_m.is_finite()) {
-        return Err(CloudError::InvalidParameter {
-            name: "radius_m",
-            value: params.radius_m,
-            why: "must be positive and finite",
-        });
-    }
-    if params.max_neighbours < 3 {
-        return Err(CloudError::InvalidParameter {
-            name: "max_neighbours",
-            value: params.max_neighbours as f64,
-            why: "a plane needs at least 3 points",
-        });
-    }
+    params.check()?;
     cloud.validate()?;
     if cloud.len() > u32::MAX as usize {
         return Err(CloudError::InvalidParameter {
@@ -52,61 +39,95 @@ pub fn estimate_normals(cloud: &PointCloud, params: &NormalParams) -> Result<Vec
     }
     let pts = cloud.as_arrays();
     let tree = KdTree3::new(&pts);
-    let r2 = params.radius_m * params.radius_m;
     let eye = cloud.viewpoint.origin;
-    let normal_at = |buf: &mut Vec<(f64, u32)>, i: usize| -> Vector3<f64> {
-        let p = cloud.points[i];
-        let to_eye = eye - p;
-        let fallback = to_eye.try_normalize(1e-12).unwrap_or_else(Vector3::z);
-        tree.k_nearest_within(&pts[i], params.max_neighbours, r2, buf);
-        if buf.len() < 3 {
-            return fallback;
-        }
-        // Covariance about the neighbours' mean, relative to p for precision.
-        let (mut s, mut ss) = (Vector3::zeros(), Matrix3::zeros());
-        for &(_, j) in buf.iter() {
-            let d = cloud.points[j as usize] - p;
-            s += d;
-            ss += d * d.transpose();
-        }
-        let n = buf.len() as f64;
-        let mean = s / n;
-        let cov = ss / n - mean * mean.transpose();
-        let eig = SymmetricEigen::new(cov);
-        let (mut lo, mut hi) = (0, 0);
-        for k in 1..3 {
-            if eig.eigenvalues[k] < eig.eigenvalues[lo] {
-                lo = k;
-            }
-            if eig.eigenvalues[k] > eig.eigenvalues[hi] {
-                hi = k;
-            }
-        }
-        let mid = 3 - lo - hi;
-        // Collinear (or coincident) neighbours do not define a plane.
-        if lo == hi || eig.eigenvalues[mid] <= 1e-12 * eig.eigenvalues[hi].max(1e-300) {
-            return fallback;
-        }
-        let v: Vector3<f64> = eig.eigenvectors.column(lo).into_owned();
-        let v = v.try_normalize(1e-12).unwrap_or(fallback);
-        if v.dot(&to_eye) < 0.0 {
-            -v
-        } else {
-            v
-        }
-    };
     // Visit the points in tree order (neighbouring queries touch the same leaves), then put them back.
     let in_tree_order: Vec<Vector3<f64>> = tree
         .order()
         .par_iter()
         .with_min_len(2048)
-        .map_init(|| Vec::with_capacity(params.max_neighbours + 1), |buf, &i| normal_at(buf, i as usize))
+        .map_init(
+            || Vec::with_capacity(params.max_neighbours + 1),
+            |buf, &i| normal_at(&tree, &cloud.points, i as usize, &eye, params, buf),
+        )
         .collect();
     let mut normals = vec![Vector3::zeros(); pts.len()];
     for (&i, n) in tree.order().iter().zip(in_tree_order) {
         normals[i as usize] = n;
     }
     Ok(normals)
+}
+
+impl NormalParams {
+    /// # Errors
+    /// [`CloudError::InvalidParameter`] for a radius that is not positive and finite, or fewer than 3 neighbours.
+    pub(crate) fn check(&self) -> Result<(), CloudError> {
+        if !(self.radius_m > 0.0 && self.radius_m.is_finite()) {
+            return Err(CloudError::InvalidParameter {
+                name: "radius_m",
+                value: self.radius_m,
+                why: "must be positive and finite",
+            });
+        }
+        if self.max_neighbours < 3 {
+            return Err(CloudError::InvalidParameter {
+                name: "max_neighbours",
+                value: self.max_neighbours as f64,
+                why: "a plane needs at least 3 points",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The normal of `points[i]` as [`estimate_normals`] gives it, with `tree` built over `points` (same order) and
+/// `eye` the viewpoint it faces; `buf` is scratch space for the neighbours.
+pub(crate) fn normal_at(
+    tree: &KdTree3,
+    points: &[Point3<f64>],
+    i: usize,
+    eye: &Point3<f64>,
+    params: &NormalParams,
+    buf: &mut Vec<(f64, u32)>,
+) -> Vector3<f64> {
+    let p = points[i];
+    let to_eye = eye - p;
+    let fallback = to_eye.try_normalize(1e-12).unwrap_or_else(Vector3::z);
+    tree.k_nearest_within(&[p.x, p.y, p.z], params.max_neighbours, params.radius_m * params.radius_m, buf);
+    if buf.len() < 3 {
+        return fallback;
+    }
+    // Covariance about the neighbours' mean, relative to p for precision.
+    let (mut s, mut ss) = (Vector3::zeros(), Matrix3::zeros());
+    for &(_, j) in buf.iter() {
+        let d = points[j as usize] - p;
+        s += d;
+        ss += d * d.transpose();
+    }
+    let n = buf.len() as f64;
+    let mean = s / n;
+    let cov = ss / n - mean * mean.transpose();
+    let eig = SymmetricEigen::new(cov);
+    let (mut lo, mut hi) = (0, 0);
+    for k in 1..3 {
+        if eig.eigenvalues[k] < eig.eigenvalues[lo] {
+            lo = k;
+        }
+        if eig.eigenvalues[k] > eig.eigenvalues[hi] {
+            hi = k;
+        }
+    }
+    let mid = 3 - lo - hi;
+    // Collinear (or coincident) neighbours do not define a plane.
+    if lo == hi || eig.eigenvalues[mid] <= 1e-12 * eig.eigenvalues[hi].max(1e-300) {
+        return fallback;
+    }
+    let v: Vector3<f64> = eig.eigenvectors.column(lo).into_owned();
+    let v = v.try_normalize(1e-12).unwrap_or(fallback);
+    if v.dot(&to_eye) < 0.0 {
+        -v
+    } else {
+        v
+    }
 }
 
 #[cfg(test)]

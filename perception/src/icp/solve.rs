@@ -97,9 +97,9 @@ fn correspond(
         let hit = match association {
             Association::Exact => target.nearest_within(&p, max_d2),
             Association::Approximate => target.nearest_approx_within(&p, max_d2),
-            Association::Projective => {
-                target.nearest_projective(&p, max_d2).map(|(_, _, d2, at)| (target.original_index(at), d2))
-            }
+            Association::Projective => target
+                .nearest_projective(&p, max_d2, false)
+                .map(|(_, _, d2, at)| (target.original_index(at), d2)),
         };
         hit.map(|(j, d2)| (j as u32, d2))
     };
@@ -164,7 +164,7 @@ fn check(source: &[Point3<f64>], target: &IcpTarget, params: &IcpParams) -> Resu
     if let Some(i) = source.iter().position(|p| !p.coords.iter().all(|c| c.is_finite())) {
         return Err(IcpError::NonFinite { which: "source", index: i });
     }
-    if params.method == IcpMethod::PointToPlane && target.normals().is_none() {
+    if params.method == IcpMethod::PointToPlane && !target.has_normals() {
         return Err(IcpError::MissingNormals);
     }
     let bad = |name, value: f64, why| Err(IcpError::InvalidParameter { name, value, why });
@@ -306,7 +306,9 @@ fn fused_pass(
 ) -> Sums {
     let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
     let tgt = target.points();
-    let normals = target.normals();
+    // Point-to-point never reads a normal (and must not make a lazily normalled target estimate one).
+    let with_normal = params.method == IcpMethod::PointToPlane;
+    let normal = |j: usize| if with_normal { target.normal(j) } else { None };
     let chunk = |(pts, hints): (&[Point3<f64>], &mut [u32])| {
         let mut acc = Sums::zero();
         for (s, hint) in pts.iter().zip(hints.iter_mut()) {
@@ -315,18 +317,18 @@ fn fused_pass(
                 if let Some((j, d2)) = target.nearest_approx_within(&p, max_d2) {
                     acc.inliers += 1;
                     acc.sum_d2 += d2;
-                    let n = normals.map_or_else(Vector3::z, |n| n[j]);
+                    let n = normal(j).unwrap_or_else(Vector3::z);
                     acc.push(params, &p, &tgt[j], &n, d2, c);
                 }
             } else if association == Association::Projective {
                 // The pair found seeds the next exact search of this point (its hint).
-                if let Some((q, n, d2, at)) = target.nearest_projective(&p, max_d2) {
+                if let Some((q, n, d2, at)) = target.nearest_projective(&p, max_d2, with_normal) {
                     *hint = at;
                     acc.inliers += 1;
                     acc.sum_d2 += d2;
                     acc.push(params, &p, &q, &n.unwrap_or_else(Vector3::z), d2, c);
                 }
-            } else if let Some((q, n, d2)) = target.nearest_point_hinted(&p, max_d2, hint) {
+            } else if let Some((q, n, d2)) = target.nearest_point_hinted(&p, max_d2, hint, with_normal) {
                 acc.inliers += 1;
                 acc.sum_d2 += d2;
                 acc.push(params, &p, &q, &n.unwrap_or_else(Vector3::z), d2, c);
@@ -366,12 +368,12 @@ fn trimmed_pass(
         limit = l;
     }
     let tgt = target.points();
-    let normals = target.normals();
+    let with_normal = params.method == IcpMethod::PointToPlane;
     let mut acc = Sums::zero();
     for (i, pair) in pairs.iter().enumerate() {
         if let Some((j, d2)) = *pair {
             if d2 <= limit {
-                let n = normals.map_or_else(Vector3::z, |n| n[j as usize]);
+                let n = if with_normal { target.normal(j as usize) } else { None }.unwrap_or_else(Vector3::z);
                 acc.push(params, &(t * source[i]), &tgt[j as usize], &n, d2, c);
             }
         }

@@ -3,7 +3,17 @@
 use super::kdtree::KdTree3;
 use super::projective::{ProjectiveIndex, ProjectiveView};
 use super::IcpError;
+use crate::cloud::normals::normal_at;
+use crate::cloud::NormalParams;
 use nalgebra::{Point3, Vector3};
+use std::sync::OnceLock;
+
+/// Normals estimated on first use (see [`IcpTarget::with_estimated_normals`]), per original point index.
+struct LazyNormals {
+    params: NormalParams,
+    eye: Point3<f64>,
+    cells: Vec<OnceLock<Vector3<f64>>>,
+}
 
 /// Target cloud of ICP with its kd-tree (static, gated exact search: [`IcpTarget::nearest_within`]). Build it once per target and reuse it across
 /// candidates and frames; it is `Sync`, so many registrations can share it from several threads.
@@ -17,6 +27,8 @@ pub struct IcpTarget {
     /// Projective association into a camera that saw the target (see [`IcpTarget::with_view`]); keys are tree
     /// positions.
     view: Option<ProjectiveIndex>,
+    /// Normals estimated when a pass first needs them (`normals` and `tree_normals` are then `None`).
+    lazy: Option<LazyNormals>,
 }
 
 /// A projective correspondence: the target point, its normal (when the target has normals), the squared
@@ -60,7 +72,64 @@ impl IcpTarget {
         }
         let tree = KdTree3::new(&arrays);
         let tree_normals = normals.as_ref().map(|n| tree.order().iter().map(|&i| n[i as usize]).collect());
-        Ok(Self { points, normals, tree_normals, tree, view: None })
+        Ok(Self { points, normals, tree_normals, tree, view: None, lazy: None })
+    }
+
+    /// A target without given normals whose normals are estimated when an ICP pass first pairs a point with it:
+    /// each the normal [`crate::cloud::estimate_normals`] gives that point in a cloud of these points whose
+    /// viewpoint is at `eye` (the same neighbours, the same plane fit, the same orientation), computed once.
+    /// Point-to-plane against a large scene then pays for the normals of the few points it ever pairs with, not
+    /// for every point's.
+    ///
+    /// # Errors
+    /// As [`IcpTarget::new`]; [`IcpError::InvalidParameter`] for invalid normal parameters.
+    pub fn with_estimated_normals(
+        points: Vec<Point3<f64>>,
+        params: &NormalParams,
+        eye: Point3<f64>,
+    ) -> Result<Self, IcpError> {
+        params.check().map_err(|_| IcpError::InvalidParameter {
+            name: "normal parameters",
+            value: params.radius_m,
+            why: "radius_m must be positive and finite, max_neighbours at least 3",
+        })?;
+        if !eye.coords.iter().all(|c| c.is_finite()) {
+            return Err(IcpError::NonFinite { which: "normal viewpoint", index: 0 });
+        }
+        let mut t = Self::new(points, None)?;
+        t.lazy = Some(LazyNormals {
+            params: *params,
+            eye,
+            cells: (0..t.points.len()).map(|_| OnceLock::new()).collect(),
+        });
+        Ok(t)
+    }
+
+    /// Whether the target has normals, given or estimated on use.
+    pub fn has_normals(&self) -> bool {
+        self.normals.is_some() || self.lazy.is_some()
+    }
+
+    /// The normal of point `j` (an index into [`IcpTarget::points`]): given, or estimated now (once).
+    #[inline]
+    pub(crate) fn normal(&self, j: usize) -> Option<Vector3<f64>> {
+        if let Some(n) = &self.normals {
+            return Some(n[j]);
+        }
+        let lazy = self.lazy.as_ref()?;
+        Some(*lazy.cells[j].get_or_init(|| {
+            let mut buf = Vec::with_capacity(lazy.params.max_neighbours + 1);
+            normal_at(&self.tree, &self.points, j, &lazy.eye, &lazy.params, &mut buf)
+        }))
+    }
+
+    /// The normal of tree position `at`.
+    #[inline]
+    fn tree_normal(&self, at: usize) -> Option<Vector3<f64>> {
+        match &self.tree_normals {
+            Some(n) => Some(n[at]),
+            None => self.lazy.as_ref().and_then(|_| self.normal(self.tree.order()[at] as usize)),
+        }
     }
 
     /// The same target with a camera that sees it (e.g. the render camera of a ray-cast candidate), for the
@@ -93,10 +162,15 @@ impl IcpTarget {
     /// squared distance and tree position (a search hint for [`IcpTarget::nearest_within_hinted`]). `None`
     /// without a view, behind or outside it, or beyond the gate. Not the nearest target point in general.
     #[inline]
-    pub(crate) fn nearest_projective(&self, p: &Point3<f64>, max_d2: f64) -> Option<ProjectivePair> {
+    pub(crate) fn nearest_projective(
+        &self,
+        p: &Point3<f64>,
+        max_d2: f64,
+        with_normal: bool,
+    ) -> Option<ProjectivePair> {
         let view = self.view.as_ref()?;
         let (at, [x, y, z], d2) = view.nearest_within(p, max_d2, |at| self.tree.point(at as usize))?;
-        Some((Point3::new(x, y, z), self.tree_normals.as_ref().map(|n| n[at as usize]), d2, at))
+        Some((Point3::new(x, y, z), with_normal.then(|| self.tree_normal(at as usize)).flatten(), d2, at))
     }
 
     /// Target points.
@@ -104,7 +178,7 @@ impl IcpTarget {
         &self.points
     }
 
-    /// Target normals, when given.
+    /// Target normals, when given (`None` for normals estimated on use: see [`IcpTarget::has_normals`]).
     pub fn normals(&self) -> Option<&[Vector3<f64>]> {
         self.normals.as_deref()
     }
@@ -155,12 +229,13 @@ impl IcpTarget {
         p: &Point3<f64>,
         max_d2: f64,
         hint: &mut u32,
+        with_normal: bool,
     ) -> Option<(Point3<f64>, Option<Vector3<f64>>, f64)> {
         let (_, d2) = self.tree.nearest_hinted(&[p.x, p.y, p.z], max_d2, hint)?;
         // The search leaves the answer's tree position in the hint.
         let at = *hint as usize;
         let [x, y, z] = self.tree.point(at);
-        Some((Point3::new(x, y, z), self.tree_normals.as_ref().map(|n| n[at]), d2))
+        Some((Point3::new(x, y, z), with_normal.then(|| self.tree_normal(at)).flatten(), d2))
     }
 
     /// Approximate nearest target point (kd-tree descent to one leaf, no backtracking): index and squared
@@ -180,6 +255,52 @@ impl IcpTarget {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cloud::{estimate_normals, PointCloud, Viewpoint};
+    use crate::icp::{icp, IcpMethod, IcpParams};
+    use nalgebra::Isometry3;
+
+    #[test]
+    fn normals_estimated_on_use_are_estimate_normals_and_give_the_same_icp() {
+        // A wavy sheet seen from above, and a moved copy of part of it as the source.
+        let pts: Vec<Point3<f64>> = (0..120)
+            .flat_map(|i| (0..100).map(move |j| (i as f64 * 0.002, j as f64 * 0.002)))
+            .map(|(x, y)| Point3::new(x, y, 0.01 * (x * 40.0).sin() * (y * 30.0).cos()))
+            .collect();
+        let eye = Point3::new(0.1, 0.1, 1.0);
+        let cloud = PointCloud {
+            viewpoint: Viewpoint { origin: eye, ..Default::default() },
+            ..PointCloud::from_points(pts.clone())
+        };
+        let params = NormalParams::default();
+        let eager = estimate_normals(&cloud, &params).unwrap();
+        let lazy = IcpTarget::with_estimated_normals(pts.clone(), &params, eye).unwrap();
+        assert!(lazy.has_normals() && lazy.normals().is_none());
+        for j in (0..pts.len()).step_by(97) {
+            assert_eq!(lazy.normal(j), Some(eager[j]), "point {j}");
+        }
+        let src: Vec<Point3<f64>> = pts
+            .iter()
+            .step_by(7)
+            .map(|p| Isometry3::new(Vector3::new(0.003, -0.002, 0.001), Vector3::new(0.01, 0.02, -0.015)) * p)
+            .collect();
+        let p = IcpParams { method: IcpMethod::PointToPlane, ..IcpParams::default() };
+        let a = icp(&src, &IcpTarget::new(pts.clone(), Some(eager)).unwrap(), &Isometry3::identity(), &p)
+            .unwrap();
+        let b = icp(
+            &src,
+            &IcpTarget::with_estimated_normals(pts, &params, eye).unwrap(),
+            &Isometry3::identity(),
+            &p,
+        )
+        .unwrap();
+        assert_eq!(a, b);
+        assert!(a.converged && a.inlier_rmse_m < 1e-4, "{a:?}");
+        let bad = NormalParams { max_neighbours: 2, ..params };
+        assert!(matches!(
+            IcpTarget::with_estimated_normals(vec![eye], &bad, eye),
+            Err(IcpError::InvalidParameter { .. })
+        ));
+    }
 
     #[test]
     fn planar_and_duplicate_points_build_and_query_exactly() {

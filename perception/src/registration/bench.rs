@@ -446,28 +446,38 @@ pub fn peer_icp_params(method: IcpMethod) -> IcpParams {
 /// kd-tree is built inside the call; so are the target's normals when point-to-plane needs them and the case
 /// has none (Open3D's time for those is its `estimate_normals` plus its ICP). Returns (milliseconds, result).
 pub fn register_case(case: &IcpCase, method: IcpMethod) -> Result<(f64, IcpResult), IcpError> {
-    register_case_with(case, &peer_icp_params(method))
+    register_case_with(case, &peer_icp_params(method), false)
 }
 
 /// [`register_case`] with other ICP parameters (e.g. the peer protocol's plus a coarse start or Anderson
-/// acceleration), timed the same way.
-pub fn register_case_with(case: &IcpCase, params: &IcpParams) -> Result<(f64, IcpResult), IcpError> {
+/// acceleration), timed the same way. `lazy_normals`: a target without normals gets its normals estimated as
+/// the passes first pair with its points ([`IcpTarget::with_estimated_normals`], the same normals as
+/// [`estimate_normals`] gives those points) instead of all of them up front.
+pub fn register_case_with(
+    case: &IcpCase,
+    params: &IcpParams,
+    lazy_normals: bool,
+) -> Result<(f64, IcpResult), IcpError> {
     let method = params.method;
     let t0 = Instant::now();
-    let normals = if !case.target_normals.is_empty() {
-        case.target_normals.clone()
+    let cloud_err = |e: crate::cloud::CloudError| IcpError::InvalidParameter {
+        name: "target normals",
+        value: 0.0,
+        why: Box::leak(e.to_string().into_boxed_str()),
+    };
+    let mut target = if !case.target_normals.is_empty() {
+        IcpTarget::new(case.target_points.clone(), Some(case.target_normals.clone()))?
     } else if method == IcpMethod::PointToPlane {
         let cloud = PointCloud::from_points(case.target_points.clone());
-        estimate_normals(&cloud, &NormalParams::default()).map_err(|e| IcpError::InvalidParameter {
-            name: "target normals",
-            value: 0.0,
-            why: Box::leak(e.to_string().into_boxed_str()),
-        })?
+        if lazy_normals {
+            IcpTarget::with_estimated_normals(cloud.points, &NormalParams::default(), cloud.viewpoint.origin)?
+        } else {
+            let normals = estimate_normals(&cloud, &NormalParams::default()).map_err(cloud_err)?;
+            IcpTarget::new(cloud.points, Some(normals))?
+        }
     } else {
-        vec![]
+        IcpTarget::new(case.target_points.clone(), None)?
     };
-    let normals = (!normals.is_empty()).then_some(normals);
-    let mut target = IcpTarget::new(case.target_points.clone(), normals)?;
     if let (true, Some(view)) = (params.projective_coarse, &case.target_view) {
         // Indexing the render camera's pixels is part of the timed call, as the kd-tree is.
         target = target.with_view(view)?;

@@ -85,12 +85,17 @@ pub struct IcpBenchArgs {
     /// even stride; `IcpParams::coarse_max_points`). 0 (default): all.
     #[arg(long, default_value_t = 0)]
     pub coarse_max_points: usize,
+    /// Side-by-side only: a target without normals (point-to-plane) gets its normals estimated as the passes
+    /// first pair with its points (`IcpTarget::with_estimated_normals`: the same normals, only those used)
+    /// instead of all of them up front, as Open3D does.
+    #[arg(long)]
+    pub lazy_normals: bool,
     /// Side-by-side only: Anderson acceleration with this history for our point-to-point rows
     /// (`IcpParams::anderson_history`; point-to-plane rows never use it). 0 (default): off.
     #[arg(long, default_value_t = 0)]
     pub anderson: usize,
     /// Side-by-side only: our fast protocol, the options above at `--coarse-step-mm 1 --projective
-    /// --coarse-max-points 2500 --anderson 3` (each one given explicitly wins).
+    /// --coarse-max-points 2500 --lazy-normals --anderson 3` (each one given explicitly wins).
     #[arg(long)]
     pub fast: bool,
     /// Print one JSON object instead of the tables.
@@ -107,6 +112,7 @@ impl IcpBenchArgs {
                 a.coarse_step_mm = 1.0;
             }
             a.projective = true;
+            a.lazy_normals = true;
             if a.coarse_max_points == 0 {
                 a.coarse_max_points = 2500;
             }
@@ -218,6 +224,8 @@ pub struct SideBySideOptions {
     pub projective: bool,
     /// At most this many source points in the coarse start (0: all).
     pub coarse_max_points: usize,
+    /// Target normals (where a case has none) estimated on use.
+    pub lazy_normals: bool,
     /// Anderson history on point-to-point (0: off).
     pub anderson: usize,
 }
@@ -373,12 +381,13 @@ fn side_by_side(
         let mut theirs: Vec<Vec<f64>> = vec![vec![]; methods.len()];
         let mut last_ours = vec![None; methods.len()];
         let mut last_theirs = vec![None; methods.len()];
-        register_case_with(case, &side_by_side_params(args, methods[0].0))?; // warm-up
+        register_case_with(case, &side_by_side_params(args, methods[0].0), args.lazy_normals)?; // warm-up
         for _ in 0..args.rounds.max(1) {
             for (k, &(method, _)) in methods.iter().enumerate() {
                 let mut t = vec![];
                 for _ in 0..args.repeat.max(1) {
-                    let (ms, r) = register_case_with(case, &side_by_side_params(args, method))?;
+                    let (ms, r) =
+                        register_case_with(case, &side_by_side_params(args, method), args.lazy_normals)?;
                     t.push(ms);
                     last_ours[k] = Some(r);
                 }
@@ -468,6 +477,7 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
         coarse_step_mm: args.coarse_step_mm,
         projective: args.projective,
         coarse_max_points: args.coarse_max_points,
+        lazy_normals: args.lazy_normals,
         anderson: args.anderson,
     };
     let report = IcpBenchReport { table, sequence, open3d, open3d_version, side_by_side_options };
@@ -542,11 +552,12 @@ pub fn run(args: &IcpBenchArgs) -> anyhow::Result<()> {
         );
         if args.coarse_step_mm > 0.0 || args.anderson > 0 {
             println!(
-                "(ours: peer protocol plus a coarse start until steps < {} mm{}{}, Anderson acceleration with history {} \
+                "(ours: peer protocol plus a coarse start until steps < {} mm{}{}{}, Anderson acceleration with history {} \
                  on point-to-point; Open3D: its defaults)",
                 args.coarse_step_mm,
                 if args.projective { ", projective association into the render camera where the target has one" } else { "" },
                 if args.coarse_max_points > 0 { format!(", at most {} source points", args.coarse_max_points) } else { String::new() },
+                if args.lazy_normals { ", target normals estimated on use" } else { "" },
                 args.anderson
             );
         }
