@@ -55,8 +55,8 @@ pub fn voxel_downsample(cloud: &PointCloud, voxel_m: f64) -> Result<PointCloud, 
         });
     }
     let inv = 1.0 / voxel_m;
-    let mut slot: HashMap<u64, usize, BuildHasherDefault<VoxelHasher>> =
-        HashMap::with_capacity_and_hasher(cloud.len() / 4, Default::default());
+    let mut slot: VoxelMap<u64, usize> =
+        VoxelMap::with_capacity_and_hasher(cloud.len() / 4, Default::default());
     let mut sum_p: Vec<Vector3<f64>> = Vec::new();
     let mut sum_n: Vec<Vector3<f64>> = Vec::new();
     let mut count: Vec<u32> = Vec::new();

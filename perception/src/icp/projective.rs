@@ -49,7 +49,7 @@ pub(crate) struct ProjectiveIndex {
 }
 
 impl ProjectiveIndex {
-    /// Projects `points` (target frame; `points[k]` gets key `keys[k]`) into `view`.
+    /// Indexes `points`, (key, target-frame coordinates) pairs, at the pixels of `view` they project to.
     ///
     /// # Errors
     /// [`IcpError::InvalidParameter`] for an empty, too large or non-finite view.
@@ -149,12 +149,13 @@ impl ProjectiveIndex {
         let (u, v) = self.project(&self.to_view(p))?;
         let (w, h) = (self.width as i64, self.height as i64);
         let (x0, x1) = ((u - WINDOW).max(0), (u + WINDOW).min(w - 1));
+        if x0 > x1 {
+            // Right of the image by more than the window.
+            return None;
+        }
         let mut best: Option<(u32, [f64; 3], f64)> = None;
         let mut bd = max_d2;
         for y in (v - WINDOW).max(0)..=(v + WINDOW).min(h - 1) {
-            if x0 > x1 {
-                break;
-            }
             let row = (y * w) as usize;
             for &key in &self.cells[row + x0 as usize..=row + x1 as usize] {
                 if key == u32::MAX {

@@ -292,6 +292,15 @@ impl Sums {
     }
 }
 
+/// The normal a step uses for target point `j`: its normal for point-to-plane, a placeholder for
+/// point-to-point, which never reads it (and must not make a target with normals estimated on use estimate
+/// one).
+#[inline]
+fn step_normal(target: &IcpTarget, params: &IcpParams, j: usize) -> Vector3<f64> {
+    let normal = if params.method == IcpMethod::PointToPlane { target.normal(j) } else { None };
+    normal.unwrap_or_else(Vector3::z)
+}
+
 /// One pass without trimming: nearest neighbours and the step's sums together. `hints` holds each source
 /// point's search hint from the previous pass (see [`IcpTarget::nearest_within_hinted`]; `u32::MAX`: none) and
 /// is updated.
@@ -306,9 +315,7 @@ fn fused_pass(
 ) -> Sums {
     let max_d2 = params.max_correspondence_m * params.max_correspondence_m;
     let tgt = target.points();
-    // Point-to-point never reads a normal (and must not make a lazily normalled target estimate one).
     let with_normal = params.method == IcpMethod::PointToPlane;
-    let normal = |j: usize| if with_normal { target.normal(j) } else { None };
     let chunk = |(pts, hints): (&[Point3<f64>], &mut [u32])| {
         let mut acc = Sums::zero();
         for (s, hint) in pts.iter().zip(hints.iter_mut()) {
@@ -317,8 +324,7 @@ fn fused_pass(
                 if let Some((j, d2)) = target.nearest_approx_within(&p, max_d2) {
                     acc.inliers += 1;
                     acc.sum_d2 += d2;
-                    let n = normal(j).unwrap_or_else(Vector3::z);
-                    acc.push(params, &p, &tgt[j], &n, d2, c);
+                    acc.push(params, &p, &tgt[j], &step_normal(target, params, j), d2, c);
                 }
             } else if association == Association::Projective {
                 // The pair found seeds the next exact search of this point (its hint).
@@ -368,12 +374,11 @@ fn trimmed_pass(
         limit = l;
     }
     let tgt = target.points();
-    let with_normal = params.method == IcpMethod::PointToPlane;
     let mut acc = Sums::zero();
     for (i, pair) in pairs.iter().enumerate() {
         if let Some((j, d2)) = *pair {
             if d2 <= limit {
-                let n = if with_normal { target.normal(j as usize) } else { None }.unwrap_or_else(Vector3::z);
+                let n = step_normal(target, params, j as usize);
                 acc.push(params, &(t * source[i]), &tgt[j as usize], &n, d2, c);
             }
         }

@@ -128,7 +128,8 @@ impl IcpTarget {
     fn tree_normal(&self, at: usize) -> Option<Vector3<f64>> {
         match &self.tree_normals {
             Some(n) => Some(n[at]),
-            None => self.lazy.as_ref().and_then(|_| self.normal(self.tree.order()[at] as usize)),
+            // No given normals: estimated ones, or none.
+            None => self.normal(self.original_index(at as u32)),
         }
     }
 
