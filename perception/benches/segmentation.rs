@@ -1,12 +1,16 @@
-//! Criterion benchmarks of one segmentation call (pre-processing, inference, argmax, upsampling) of the shipped
-//! model on a 320x240 and a 640x480 fixture frame: the pure-Rust interpreter, and with the `ort` feature (and
-//! `ORT_DYLIB_PATH`) ONNX Runtime on one thread.
+//! Criterion benchmarks of one segmentation call (pre-processing, inference, refinement, argmax, upsampling)
+//! of the shipped model on a 320x240 and a 640x480 fixture frame: the pure-Rust interpreter with and without
+//! the guided-filter refinement, the refinement alone, and with the `ort` feature (and `ORT_DYLIB_PATH`) ONNX
+//! Runtime on one thread.
 //!
 //!     cargo bench -p perception --bench segmentation
 //!     ORT_DYLIB_PATH=... cargo bench -p perception --features ort --bench segmentation
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use image::RgbImage;
+use perception::segmentation::refine::{
+    guided_filter_probabilities, softmax_planes, GuidedRefine, Refinement,
+};
 use perception::segmentation::CnnSegmenter;
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -30,6 +34,39 @@ fn segmentation_benches(c: &mut Criterion) {
     for (size, rgb) in &frames {
         g.bench_function(*size, |b| b.iter(|| black_box(pure.segment_rgb(rgb).unwrap())));
     }
+    g.finish();
+    let mut plain =
+        CnnSegmenter::load(&model).expect("the shipped model loads").with_refinement(Refinement::None);
+    let mut g = c.benchmark_group("segment/pure_rust_no_refinement");
+    g.sample_size(20);
+    for (size, rgb) in &frames {
+        g.bench_function(*size, |b| b.iter(|| black_box(plain.segment_rgb(rgb).unwrap())));
+    }
+    g.finish();
+    // The refinement alone (softmax + guided filter) on the 320x240 frame's logits.
+    let rgb = &frames[0].1;
+    let (logits, _) = plain.logits(rgb).unwrap();
+    let (w, h, n) = (rgb.width() as usize, rgb.height() as usize, (rgb.width() * rgb.height()) as usize);
+    let classes = logits.len() / n;
+    let guide: Vec<Vec<f32>> =
+        (0..3).map(|k| rgb.as_raw().iter().skip(k).step_by(3).map(|&v| v as f32 / 255.0).collect()).collect();
+    let mut g = c.benchmark_group("refine");
+    g.sample_size(30);
+    g.bench_function("softmax_guided_filter_320x240", |b| {
+        b.iter(|| {
+            let mut p = logits.clone();
+            softmax_planes(&mut p, classes, n);
+            guided_filter_probabilities(
+                [&guide[0], &guide[1], &guide[2]],
+                &mut p,
+                classes,
+                w,
+                h,
+                GuidedRefine::DEFAULT,
+            );
+            black_box(p)
+        })
+    });
     g.finish();
     #[cfg(feature = "ort")]
     {

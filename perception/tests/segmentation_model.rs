@@ -1,5 +1,6 @@
 //! The shipped segmentation model run by the pure-Rust interpreter: equality with the PyTorch outputs saved
-//! by `training/segtrain/export.py` (models/fixtures), and clear errors for bad model files.
+//! by `training/segtrain/export.py` (models/fixtures), the guided-filter refinement against the labels
+//! `training/segtrain/refine.py` saved for the same images, and clear errors for bad model files.
 
 use std::path::{Path, PathBuf};
 
@@ -8,6 +9,7 @@ use perception::segmentation::onnx::proto::ModelProto;
 use perception::segmentation::postprocess::{
     argmax_labels, upsample_labels, upsample_logits_argmax, Upsampling,
 };
+use perception::segmentation::refine::Refinement;
 use perception::segmentation::{CnnSegmenter, SegmentationError, EXPECTED_INPUT_SHAPE};
 use prost::Message;
 
@@ -39,7 +41,8 @@ fn scratch(name: &str) -> PathBuf {
 #[test]
 fn pure_rust_inference_matches_pytorch_on_the_fixture_images() {
     let fx = fixtures();
-    let mut seg = CnnSegmenter::load(model_path()).expect("the shipped model loads");
+    let mut seg =
+        CnnSegmenter::load(model_path()).expect("the shipped model loads").with_refinement(Refinement::None);
     let spec = seg.spec().clone();
     let images = fx["images"].as_array().unwrap();
     assert!(images.len() >= 3, "want at least three fixture images");
@@ -82,8 +85,8 @@ fn pure_rust_inference_matches_pytorch_on_the_fixture_images() {
         eprintln!(
             "{name}: argmax agreement {agree:.6}, sampled logits within 1e-3: {frac:.4}, mean |diff| {mean_abs:.1e}, max {max_abs:.2e}"
         );
-        // The full-size labels: by default the argmax of the bilinearly upsampled logits, which agrees with the
-        // nearest upsampling of the network-size argmax away from boundaries.
+        // The full-size labels (no refinement): the argmax of the bilinearly upsampled logits, which agrees
+        // with the nearest upsampling of the network-size argmax away from boundaries.
         let full = seg.segment_rgb(&rgb).unwrap();
         assert_eq!(full.dimensions(), rgb.dimensions());
         assert_eq!(seg.upsampling(), Upsampling::Bilinear);
@@ -95,6 +98,41 @@ fn pure_rust_inference_matches_pytorch_on_the_fixture_images() {
         let same = full.as_raw().iter().zip(near.as_raw()).filter(|(a, b)| a == b).count() as f64
             / near.as_raw().len() as f64;
         assert!(same > 0.95, "{name}: bilinear and nearest agree on only {same:.4} of pixels");
+    }
+}
+
+#[test]
+fn the_guided_refinement_matches_the_training_package_on_the_fixture_images() {
+    let fx = fixtures();
+    let mut seg = CnnSegmenter::load(model_path()).expect("the shipped model loads");
+    assert_eq!(seg.refinement(), Refinement::default(), "the guided filter is the default");
+    let spec = seg.spec().clone();
+    let (c, w, h) = (spec.num_classes(), spec.width, spec.height);
+    let dir = models_dir().join("fixtures");
+    for img in fx["images"].as_array().unwrap() {
+        let name = img["name"].as_str().unwrap();
+        let rgb: RgbImage = image::open(dir.join(format!("{name}.rgb.png"))).unwrap().to_rgb8();
+        let want: GrayImage = image::open(dir.join(format!("{name}.refined_labels.png"))).unwrap().to_luma8();
+        let torch: GrayImage = image::open(dir.join(format!("{name}.torch_labels.png"))).unwrap().to_luma8();
+        let (scores, factor) = seg.scores(&rgb).unwrap();
+        // Probabilities: each pixel's refined scores still sum to one.
+        let n = (w * h) as usize;
+        for i in (0..n).step_by(97) {
+            let s: f32 = (0..c).map(|k| scores[k * n + i]).sum();
+            assert!((s - 1.0).abs() < 1e-4, "{name}: pixel {i} sums to {s}");
+        }
+        let got = argmax_labels(&scores, c, w, h);
+        let agree = |a: &GrayImage, b: &GrayImage| {
+            a.as_raw().iter().zip(b.as_raw()).filter(|(x, y)| x == y).count() as f64 / a.as_raw().len() as f64
+        };
+        let (same, changed) = (agree(&got, &want), 1.0 - agree(&got, &torch));
+        eprintln!(
+            "{name}: refined labels agree with segtrain.refine on {same:.5}; refinement changed {changed:.4}"
+        );
+        assert!(same >= 0.999, "{name}: refined labels agree with the training package on only {same:.5}");
+        assert!(changed > 0.0005, "{name}: the refinement changed only {changed:.5} of the labels");
+        // The frame-size labels are the bilinear upsampling of the refined scores.
+        assert_eq!(seg.segment_rgb(&rgb).unwrap(), upsample_logits_argmax(&scores, c, w, h, factor));
     }
 }
 

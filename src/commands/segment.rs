@@ -8,6 +8,7 @@ use anyhow::Context;
 use clap::Args;
 use perception::segmentation::iou::Confusion;
 use perception::segmentation::postprocess::{overlay, Upsampling};
+use perception::segmentation::refine::Refinement;
 use perception::segmentation::{CnnSegmenter, OracleSegmenter, Segmenter, EXPECTED_CLASSES};
 use robots::sensor::FrameDirReader;
 use serde::Serialize;
@@ -34,6 +35,10 @@ pub struct SegmentArgs {
     /// everywhere) or `nearest` (blocks of the network-size argmax).
     #[arg(long, default_value = "bilinear")]
     pub upsample: Upsampling,
+    /// Refinement of the network's output before the argmax: `guided` (the guided filter on the class
+    /// probabilities with the shipped parameters; the default everywhere), `guided:RADIUS:EPS`, or `none`.
+    #[arg(long, default_value = "guided")]
+    pub refine: Refinement,
     /// Segment at most this many frames.
     #[arg(long)]
     pub limit: Option<usize>,
@@ -83,7 +88,11 @@ pub fn run(args: &SegmentArgs) -> anyhow::Result<()> {
     let mut seg: Box<dyn Segmenter> = if args.oracle {
         Box::new(OracleSegmenter)
     } else {
-        Box::new(CnnSegmenter::load(resolve_model(args.model.as_deref()))?.with_upsampling(args.upsample))
+        Box::new(
+            CnnSegmenter::load(resolve_model(args.model.as_deref()))?
+                .with_upsampling(args.upsample)
+                .with_refinement(args.refine),
+        )
     };
     let out = args.out.clone().unwrap_or_else(|| args.frames.join("segmentation"));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;

@@ -1,4 +1,5 @@
-//! The network segmenter: pre-processing, an inference backend, argmax and upsampling.
+//! The network segmenter: pre-processing, an inference backend, the guided-filter refinement, argmax and
+//! upsampling.
 
 use std::path::{Path, PathBuf};
 
@@ -8,6 +9,7 @@ use robots::sensor::{Frame, FrameTruth};
 use super::onnx::{OnnxError, OnnxModel, Tensor};
 use super::postprocess::{argmax_labels, upsample_labels, upsample_logits_argmax, Upsampling};
 use super::preprocess::network_input;
+use super::refine::{softmax_planes, GuidedFilter, Refinement};
 use super::{ModelSpec, SegmentationError, Segmenter, EXPECTED_CLASSES, EXPECTED_INPUT_SHAPE};
 
 /// An inference engine for a segmentation model.
@@ -82,6 +84,10 @@ pub struct CnnSegmenter<B: Backend> {
     spec: ModelSpec,
     backend: B,
     upsampling: Upsampling,
+    refinement: Refinement,
+    /// The guided filter's buffers, kept between frames (built on first use, rebuilt when the
+    /// refinement changes).
+    filter: Option<GuidedFilter>,
 }
 
 impl CnnSegmenter<PureRustBackend> {
@@ -92,14 +98,33 @@ impl CnnSegmenter<PureRustBackend> {
     /// [`SegmentationError::ModelShape`], each naming the file and the expected shapes.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, SegmentationError> {
         let (model, spec) = load_checked(path.as_ref())?;
-        Ok(Self { spec, backend: PureRustBackend { model }, upsampling: Upsampling::default() })
+        Ok(Self::with_backend(spec, PureRustBackend { model }))
     }
 }
 
 impl<B: Backend> CnnSegmenter<B> {
     /// A segmenter from a checked spec and a backend.
     pub fn with_backend(spec: ModelSpec, backend: B) -> Self {
-        Self { spec, backend, upsampling: Upsampling::default() }
+        Self {
+            spec,
+            backend,
+            upsampling: Upsampling::default(),
+            refinement: Refinement::default(),
+            filter: None,
+        }
+    }
+
+    /// The same segmenter with another refinement of the network's output (default
+    /// [`Refinement::default`]: the guided filter with the parameters the shipped model was tuned with).
+    pub fn with_refinement(mut self, refinement: Refinement) -> Self {
+        self.refinement = refinement;
+        self.filter = None;
+        self
+    }
+
+    /// How the network's output is refined before the argmax.
+    pub fn refinement(&self) -> Refinement {
+        self.refinement
     }
 
     /// The same segmenter with another network-to-frame upsampling (default [`Upsampling::Bilinear`]).
@@ -137,16 +162,55 @@ impl<B: Backend> CnnSegmenter<B> {
         Ok((self.backend.infer(input, &self.spec)?, factor))
     }
 
-    /// Class id per pixel of `rgb` (same size), upsampled from the network size as [`Self::upsampling`] says.
+    /// Per-class scores `[1, C, H, W]` at the model size for `rgb` and the reduction factor: the logits, or
+    /// with [`Refinement::Guided`] the class probabilities refined by the guided filter (guided by the
+    /// network-size image the model saw). The argmax of either is the label.
+    ///
+    /// # Errors
+    /// As [`CnnSegmenter::logits`].
+    pub fn scores(&mut self, rgb: &RgbImage) -> Result<(Vec<f32>, u32), SegmentationError> {
+        let (input, factor) = network_input(rgb, &self.spec)?;
+        let (c, w, h) = (self.spec.num_classes(), self.spec.width as usize, self.spec.height as usize);
+        let n = w * h;
+        // The guide: the input's colours back in 0..1 (undoing the normalisation), before the backend takes it.
+        let guide: Option<Vec<f32>> = match self.refinement {
+            Refinement::None => None,
+            Refinement::Guided(_) => Some(
+                input
+                    .chunks_exact(n)
+                    .enumerate()
+                    .flat_map(|(k, plane)| {
+                        let (m, s) = (self.spec.mean[k], self.spec.std[k]);
+                        plane.iter().map(move |x| x * s + m)
+                    })
+                    .collect(),
+            ),
+        };
+        let mut scores = self.backend.infer(input, &self.spec)?;
+        if let (Refinement::Guided(params), Some(g)) = (self.refinement, guide) {
+            softmax_planes(&mut scores, c, n);
+            let (g0, rest) = g.split_at(n);
+            let (g1, g2) = rest.split_at(n);
+            self.filter.get_or_insert_with(|| GuidedFilter::new(w, h, params)).apply(
+                [g0, g1, g2],
+                &mut scores,
+                c,
+            );
+        }
+        Ok((scores, factor))
+    }
+
+    /// Class id per pixel of `rgb` (same size): the argmax of [`CnnSegmenter::scores`], upsampled from the
+    /// network size as [`Self::upsampling`] says.
     ///
     /// # Errors
     /// As [`CnnSegmenter::logits`].
     pub fn segment_rgb(&mut self, rgb: &RgbImage) -> Result<GrayImage, SegmentationError> {
-        let (logits, factor) = self.logits(rgb)?;
+        let (scores, factor) = self.scores(rgb)?;
         let (c, w, h) = (self.spec.num_classes(), self.spec.width, self.spec.height);
         Ok(match self.upsampling {
-            Upsampling::Nearest => upsample_labels(&argmax_labels(&logits, c, w, h), factor),
-            Upsampling::Bilinear => upsample_logits_argmax(&logits, c, w, h, factor),
+            Upsampling::Nearest => upsample_labels(&argmax_labels(&scores, c, w, h), factor),
+            Upsampling::Bilinear => upsample_logits_argmax(&scores, c, w, h, factor),
         })
     }
 }
@@ -154,9 +218,10 @@ impl<B: Backend> CnnSegmenter<B> {
 impl<B: Backend> Segmenter for CnnSegmenter<B> {
     fn name(&self) -> String {
         format!(
-            "cnn ({}, {}, {} upsampling)",
+            "cnn ({}, {}, {}, {} upsampling)",
             self.backend.engine(),
             self.spec.path.display(),
+            self.refinement.describe(),
             self.upsampling.name()
         )
     }

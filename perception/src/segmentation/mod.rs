@@ -7,6 +7,8 @@
 //! - [`OracleSegmenter`]: the simulator's true label image, for oracle experiments only; it says so.
 //! - [`preprocess`] / [`postprocess`]: exactly the training pipeline's resize, normalisation and colour order,
 //!   argmax and upsampling, and colour overlays.
+//! - [`refine`]: the (fast) colour guided filter on the class probabilities, guided by the image the network
+//!   saw, before the argmax (on by default; `training/segtrain/refine.py` is the same computation).
 //!
 //! Label ids are `scenes::ObjectClass` ids (background 0, engine 1, funnel 2, oil bottle 3, cap 4, robot 5).
 
@@ -19,6 +21,7 @@ mod oracle;
 mod ort_backend;
 pub mod postprocess;
 pub mod preprocess;
+pub mod refine;
 mod spec;
 
 pub use cnn::{Backend, CnnSegmenter, PureRustBackend};
