@@ -1,6 +1,6 @@
 """Where a model's held-out errors lie: in a band around the true label boundaries or inside the regions.
 
-    python -m segtrain.boundary --onnx ../models/segnet.onnx --data DIR [--band 1 2 3] [--out boundary.json]
+    python -m segtrain.boundary --onnx ../models/segnet.onnx --data DIR [--band 1 2 3] [--refine] [--out boundary.json]
 
 A pixel is within ``b`` pixels of a boundary when some pixel of its (2b+1)x(2b+1) neighbourhood has another
 true label. For each band the report gives the share of the band in all pixels, the share of the wrong
@@ -21,6 +21,7 @@ from .data import load_split, normalise
 from .evaluate import OrtModel
 from .metrics import confusion, emit, iou_from_confusion
 from .model import CLASSES, load_segnet
+from .refine import refined_labels
 
 
 def near_boundary(labels: np.ndarray, band: int) -> np.ndarray:
@@ -44,6 +45,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--split", default="heldout")
     ap.add_argument("--band", type=int, nargs="+", default=[1, 2, 3], help="band half-widths in pixels")
     ap.add_argument("--limit", type=int, help="first N images only")
+    ap.add_argument("--refine", action="store_true", help="score the guided-filter refined labels (the Rust default)")
     ap.add_argument("--out")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
@@ -60,7 +62,11 @@ def main(argv: list[str] | None = None) -> None:
     cm_out = {b: np.zeros((n_cls, n_cls), np.int64) for b in args.band}
     with torch.no_grad():
         for s in range(0, len(x), 8):
-            pred = model(torch.from_numpy(normalise(x[s : s + 8]))).argmax(1).numpy()
+            logits = model(torch.from_numpy(normalise(x[s : s + 8]))).numpy()
+            if args.refine:
+                pred = np.stack([refined_labels(x[s + i], l) for i, l in enumerate(logits)])
+            else:
+                pred = logits.argmax(1)
             for p, t in zip(pred, y[s : s + 8]):
                 err = p != t
                 total += t.size
@@ -75,6 +81,7 @@ def main(argv: list[str] | None = None) -> None:
         "onnx": args.onnx,
         "checkpoint": args.checkpoint,
         "split": args.split,
+        "refined": bool(args.refine),
         "images": int(len(x)),
         "error_rate": wrong / total,
         "bands": [

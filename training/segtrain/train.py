@@ -63,9 +63,12 @@ def colour_jitter(xb: np.ndarray, rng: np.random.Generator, amount: float) -> np
     return np.ascontiguousarray(x.transpose(0, 3, 1, 2).astype(np.float32))
 
 
-def evaluate(model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int = 8) -> dict:
+def evaluate(model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int = 8, refine: bool = False) -> dict:
     """Per-class IoU and the confusion matrix (rows: truth, columns: prediction) over the whole split, plus the mean and σ over images of the per-image mean IoU over
-    engine, funnel and oil bottle (classes present in the image's truth or prediction)."""
+    engine, funnel and oil bottle (classes present in the image's truth or prediction). ``refine``: score the
+    guided-filter refined labels (``segtrain.refine``, the Rust segmenter's default) instead of the argmax."""
+    from .refine import refined_labels
+
     model.eval()
     n_cls = len(CLASSES)
     cm = np.zeros((n_cls, n_cls), np.int64)
@@ -73,7 +76,11 @@ def evaluate(model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int
     with torch.no_grad():
         for s in range(0, len(x_u8), batch):
             xb = torch.from_numpy(normalise(x_u8[s : s + batch]))
-            pred = model(xb).argmax(1).numpy()
+            logits = model(xb).numpy()
+            if refine:
+                pred = np.stack([refined_labels(x_u8[s + i], l) for i, l in enumerate(logits)])
+            else:
+                pred = logits.argmax(1)
             for p, t in zip(pred, y[s : s + batch]):
                 c = confusion(p, t, n_cls)
                 cm += c
@@ -87,6 +94,7 @@ def evaluate(model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int
         "per_image_mean_iou": float(np.mean(per_image)) if per_image else None,
         "per_image_sigma_iou": float(np.std(per_image)) if per_image else None,
         "images": int(len(x_u8)),
+        "refined": refine,
         "pixel_accuracy": float(np.trace(cm) / cm.sum()),
         "confusion_truth_rows": cm.tolist(),
     }
