@@ -5,7 +5,9 @@
 //! features); inside each `(2r+1)^2` window the filter fits every class probability as an affine function of
 //! the pixel colour, `q = a·I + b`, and averages the fits of the windows covering a pixel, so probabilities
 //! follow the colour edges of the image. The filter is linear in the probabilities, so the refined values of
-//! a pixel still sum to one.
+//! a pixel still sum to one. [`GuidedFilter`] is its fast form (He and Sun 2015): the fits on the image
+//! reduced by 2, evaluated with the full-size guide. On the held-out split it raises the shipped model's
+//! mean IoU by 0.03 (models/MODEL_CARD.md); `training/segtrain/refine.py` is the same computation.
 
 use rayon::prelude::*;
 
@@ -37,7 +39,7 @@ impl Default for GuidedRefine {
 pub enum Refinement {
     /// Argmax of the logits as they are.
     None,
-    /// Softmax, then [`guided_filter_probabilities`] guided by the network-size image.
+    /// Softmax, then the [`GuidedFilter`] guided by the network-size image.
     Guided(GuidedRefine),
 }
 
@@ -49,11 +51,13 @@ impl Default for Refinement {
 }
 
 impl Refinement {
-    /// Short description for logs and reports: `no refinement` or `guided filter r 11 eps 3e-5`.
+    /// Short description for logs and reports: `no refinement` or `guided filter r 11 eps 3e-5 fits at 1/2`.
     pub fn describe(&self) -> String {
         match self {
             Self::None => "no refinement".into(),
-            Self::Guided(g) => format!("guided filter r {} eps {:e}", g.radius, g.eps),
+            Self::Guided(g) => {
+                format!("guided filter r {} eps {:e} fits at 1/{}", g.radius, g.eps, g.subsample)
+            }
         }
     }
 }
