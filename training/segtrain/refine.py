@@ -5,7 +5,7 @@ window clipped at the image border, s x s box reduction, bilinear interpolation 
 guide = the network input's colours in 0..1).
 
     python -m segtrain.refine --onnx ../models/segnet.onnx --data DIR [--split train] [--images 450] \
-        --radius 8,11,15 --eps 3e-5,1e-4 [--subsample 2]
+        --radius 7,11,15 --eps 1e-5,3e-5,1e-4 [--subsample 2]
     python -m segtrain.refine --onnx ../models/segnet.onnx --fixtures ../models/fixtures
 
 The first prints the mean IoU (engine, funnel, oil bottle) of the plain argmax and of each (radius, eps); the
@@ -22,7 +22,7 @@ import json
 import numpy as np
 
 DEFAULT_RADIUS = 11
-DEFAULT_EPS = 3e-5
+DEFAULT_EPS = 1e-5
 DEFAULT_SUBSAMPLE = 2
 
 

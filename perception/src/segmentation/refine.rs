@@ -25,7 +25,7 @@ pub struct GuidedRefine {
 
 impl GuidedRefine {
     /// The parameters the shipped model was tuned with (chosen on the training split; models/MODEL_CARD.md).
-    pub const DEFAULT: GuidedRefine = GuidedRefine { radius: 11, eps: 3e-5, subsample: 2 };
+    pub const DEFAULT: GuidedRefine = GuidedRefine { radius: 11, eps: 1e-5, subsample: 2 };
 }
 
 impl Default for GuidedRefine {
@@ -51,7 +51,7 @@ impl Default for Refinement {
 }
 
 impl Refinement {
-    /// Short description for logs and reports: `no refinement` or `guided filter r 11 eps 3e-5 fits at 1/2`.
+    /// Short description for logs and reports: `no refinement` or `guided filter r 11 eps 1e-5 fits at 1/2`.
     pub fn describe(&self) -> String {
         match self {
             Self::None => "no refinement".into(),
@@ -68,7 +68,7 @@ impl std::str::FromStr for Refinement {
     /// `none`, `guided` (the default parameters) or `guided:R:EPS` (radius in network pixels, ε > 0).
     fn from_str(s: &str) -> Result<Self, String> {
         let bad = || {
-            format!("unknown refinement `{s}` (expected `none`, `guided` or `guided:RADIUS:EPS`, e.g. guided:11:3e-5)")
+            format!("unknown refinement `{s}` (expected `none`, `guided` or `guided:RADIUS:EPS`, e.g. guided:11:1e-5)")
         };
         match s {
             "none" => return Ok(Self::None),
