@@ -8,9 +8,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use image::RgbImage;
-use perception::segmentation::refine::{
-    guided_filter_probabilities, softmax_planes, GuidedRefine, Refinement,
-};
+use perception::segmentation::refine::{softmax_planes, GuidedFilter, GuidedRefine, Refinement};
 use perception::segmentation::CnnSegmenter;
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -43,27 +41,22 @@ fn segmentation_benches(c: &mut Criterion) {
         g.bench_function(*size, |b| b.iter(|| black_box(plain.segment_rgb(rgb).unwrap())));
     }
     g.finish();
-    // The refinement alone (softmax + guided filter) on the 320x240 frame's logits.
+    // The refinement alone (softmax + guided filter, its buffers kept as the segmenter keeps them) on the
+    // 320x240 frame's logits.
     let rgb = &frames[0].1;
     let (logits, _) = plain.logits(rgb).unwrap();
     let (w, h, n) = (rgb.width() as usize, rgb.height() as usize, (rgb.width() * rgb.height()) as usize);
     let classes = logits.len() / n;
     let guide: Vec<Vec<f32>> =
         (0..3).map(|k| rgb.as_raw().iter().skip(k).step_by(3).map(|&v| v as f32 / 255.0).collect()).collect();
+    let mut filter = GuidedFilter::new(w, h, GuidedRefine::DEFAULT);
     let mut g = c.benchmark_group("refine");
     g.sample_size(30);
     g.bench_function("softmax_guided_filter_320x240", |b| {
         b.iter(|| {
             let mut p = logits.clone();
             softmax_planes(&mut p, classes, n);
-            guided_filter_probabilities(
-                [&guide[0], &guide[1], &guide[2]],
-                &mut p,
-                classes,
-                w,
-                h,
-                GuidedRefine::DEFAULT,
-            );
+            filter.apply([&guide[0], &guide[1], &guide[2]], &mut p, classes);
             black_box(p)
         })
     });

@@ -259,6 +259,16 @@ impl std::fmt::Debug for GuidedFilter {
 fn reduce(src: &[f32], w: usize, s: usize, out: &mut [f32]) {
     let wl = w / s;
     let k = 1.0 / (s * s) as f32;
+    if s == 2 {
+        // The shipped case, as straight pair sums.
+        for (y, o) in out.chunks_exact_mut(wl).enumerate() {
+            let (r0, r1) = (&src[2 * y * w..(2 * y + 1) * w], &src[(2 * y + 1) * w..(2 * y + 2) * w]);
+            for ((v, a), b) in o.iter_mut().zip(r0.chunks_exact(2)).zip(r1.chunks_exact(2)) {
+                *v = (a[0] + a[1] + b[0] + b[1]) * k;
+            }
+        }
+        return;
+    }
     for (y, o) in out.chunks_exact_mut(wl).enumerate() {
         o.fill(0.0);
         for dy in 0..s {
@@ -550,6 +560,29 @@ mod tests {
         for i in 0..n {
             let s: f32 = (0..c).map(|k| probs[k * n + i]).sum();
             assert!((s - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn reduce_is_the_block_mean() {
+        let (w, h) = (12, 6);
+        let src: Vec<f32> = (0..w * h).map(|i| ((i * 31) % 17) as f32 / 17.0).collect();
+        for s in [1, 2, 3] {
+            let (wl, hl) = (w / s, h / s);
+            let mut out = vec![0.0; wl * hl];
+            reduce(&src, w, s, &mut out);
+            for y in 0..hl {
+                for x in 0..wl {
+                    let mut m = 0.0;
+                    for dy in 0..s {
+                        for dx in 0..s {
+                            m += src[(y * s + dy) * w + x * s + dx];
+                        }
+                    }
+                    let m = m / (s * s) as f32;
+                    assert!((out[y * wl + x] - m).abs() < 1e-6, "s {s} ({x}, {y})");
+                }
+            }
         }
     }
 
