@@ -26,6 +26,7 @@ import torch.nn.functional as F
 from .data import MEAN, STD, load_split, normalise, summary
 from .metrics import confusion, iou_from_confusion
 from .model import CLASSES, Discriminator, SegNetLite, bottleneck_depth, scaled_ground_truth
+from .refine import refined_labels
 
 
 def class_weights(fractions: list[float], power: float = 0.25) -> torch.Tensor:
@@ -67,7 +68,6 @@ def evaluate(model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int
     """Per-class IoU and the confusion matrix (rows: truth, columns: prediction) over the whole split, plus the mean and σ over images of the per-image mean IoU over
     engine, funnel and oil bottle (classes present in the image's truth or prediction). ``refine``: score the
     guided-filter refined labels (``segtrain.refine``, the Rust segmenter's default) instead of the argmax."""
-    from .refine import refined_labels
 
     model.eval()
     n_cls = len(CLASSES)

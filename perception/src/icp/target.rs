@@ -4,7 +4,7 @@ use super::kdtree::KdTree3;
 use super::projective::{ProjectiveIndex, ProjectiveView};
 use super::IcpError;
 use crate::cloud::normals::normal_at;
-use crate::cloud::NormalParams;
+use crate::cloud::{CloudError, NormalParams};
 use nalgebra::{Point3, Vector3};
 use std::sync::OnceLock;
 
@@ -88,10 +88,12 @@ impl IcpTarget {
         params: &NormalParams,
         eye: Point3<f64>,
     ) -> Result<Self, IcpError> {
-        params.check().map_err(|_| IcpError::InvalidParameter {
-            name: "normal parameters",
-            value: params.radius_m,
-            why: "radius_m must be positive and finite, max_neighbours at least 3",
+        // The same parameter errors as estimate_normals, naming the field.
+        params.check().map_err(|e| match e {
+            CloudError::InvalidParameter { name, value, why } => {
+                IcpError::InvalidParameter { name, value, why }
+            }
+            other => unreachable!("NormalParams::check only reports parameters: {other}"),
         })?;
         if !eye.coords.iter().all(|c| c.is_finite()) {
             return Err(IcpError::NonFinite { which: "normal viewpoint", index: 0 });

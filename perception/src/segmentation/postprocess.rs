@@ -76,7 +76,7 @@ impl std::str::FromStr for Upsampling {
 /// Source taps of one output coordinate for bilinear upsampling by `factor` with pixel centres aligned
 /// (`align_corners = false`): output centre `(o + 0.5) / factor - 0.5` in input pixels, clamped to the
 /// image: `(i0, i1, weight of i1)`.
-fn taps(o: u32, factor: u32, n: u32) -> (usize, usize, f32) {
+pub(crate) fn taps(o: u32, factor: u32, n: u32) -> (usize, usize, f32) {
     let u = ((o as f32 + 0.5) / factor as f32 - 0.5).clamp(0.0, (n - 1) as f32);
     let i0 = u.floor() as u32;
     let i1 = (i0 + 1).min(n - 1);

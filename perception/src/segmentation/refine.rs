@@ -11,6 +11,8 @@
 
 use rayon::prelude::*;
 
+use super::postprocess::taps;
+
 /// Parameters of the guided filter on class probabilities.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GuidedRefine {
@@ -201,18 +203,6 @@ struct ClassScratch {
     row: Vec<Px4>,
 }
 
-/// Bilinear taps from a `n_out`-pixel axis to a `n_in = n_out / s` one with pixel centres aligned:
-/// `(i0, i1, weight of i1)` per output pixel.
-fn upsample_taps(n_out: usize, n_in: usize, s: usize) -> Vec<(usize, usize, f32)> {
-    (0..n_out)
-        .map(|o| {
-            let u = ((o as f32 + 0.5) / s as f32 - 0.5).clamp(0.0, (n_in - 1) as f32);
-            let i0 = u as usize; // u >= 0: truncation is floor
-            ((i0), (i0 + 1).min(n_in - 1), u - i0 as f32)
-        })
-        .collect()
-}
-
 /// The colour guided filter for one image size and parameter set, with its buffers (reused across calls).
 ///
 /// It is the *fast* guided filter (He and Sun 2015): the per-window fits are made on the guide and the
@@ -236,8 +226,8 @@ pub struct GuidedFilter {
     /// window means.
     moments: [Vec<Px4>; 3],
     moment_means: [Vec<Px4>; 3],
-    /// Per reduced pixel: the window's mean colour and (Σ + εI)⁻¹ (6 entries).
-    mean_i: Vec<Px4>,
+    /// Per reduced pixel: (Σ + εI)⁻¹ (6 entries) of the window's colours (their means are lanes 0..3 of
+    /// `moment_means[0]`).
     inv: Vec<[f32; 6]>,
     /// Full-size column and row taps into the reduced grid.
     taps_x: Vec<(usize, usize, f32)>,
@@ -301,10 +291,9 @@ impl GuidedFilter {
             guide_low: std::array::from_fn(|_| vec![0.0; nl]),
             moments: std::array::from_fn(|_| vec![[0.0; 4]; nl]),
             moment_means: std::array::from_fn(|_| vec![[0.0; 4]; nl]),
-            mean_i: vec![[0.0; 4]; nl],
             inv: vec![[0.0; 6]; nl],
-            taps_x: upsample_taps(w, wl, s),
-            taps_y: upsample_taps(h, hl, s),
+            taps_x: (0..w).map(|x| taps(x as u32, s as u32, wl as u32)).collect(),
+            taps_y: (0..h).map(|y| taps(y as u32, s as u32, hl as u32)).collect(),
         }
     }
 
@@ -338,12 +327,10 @@ impl GuidedFilter {
             .zip(self.moment_means.par_iter_mut())
             .zip(self.guide_boxf.par_iter_mut())
             .for_each(|((src, dst), boxf)| boxf.mean(src, dst));
-        // Per reduced pixel the window's mean colour and the inverse of its regularised colour covariance.
+        // Per reduced pixel the inverse of the window's regularised colour covariance.
         let [a0, a1, a2] = &self.moment_means;
-        for ((((mi, iv), p), q), t) in self.mean_i.iter_mut().zip(self.inv.iter_mut()).zip(a0).zip(a1).zip(a2)
-        {
+        for (((iv, p), q), t) in self.inv.iter_mut().zip(a0).zip(a1).zip(a2) {
             let m = [p[0], p[1], p[2]];
-            *mi = [m[0], m[1], m[2], 0.0];
             let s00 = p[3] - m[0] * m[0] + eps;
             let s01 = q[0] - m[0] * m[1];
             let s02 = q[1] - m[0] * m[2];
@@ -370,7 +357,7 @@ impl GuidedFilter {
                 row: vec![[0.0; 4]; wl],
             });
         }
-        let (mean_i, inv, low) = (&self.mean_i, &self.inv, &self.guide_low);
+        let (mean_i, inv, low) = (&self.moment_means[0], &self.inv, &self.guide_low);
         let (taps_x, taps_y) = (&self.taps_x, &self.taps_y);
         let (filtered, last) = probs.split_at_mut((c - 1) * n);
         filtered.par_chunks_mut(n).zip(self.classes.par_iter_mut()).for_each(|(p, cs)| {
@@ -382,7 +369,8 @@ impl GuidedFilter {
                 *st = [v, x * v, y * v, z * v];
             }
             cs.boxf.mean(&cs.stats, &mut cs.means);
-            // The window's fit: a = (Σ + εI)⁻¹ cov(I, p), b = mean(p) - a·mean(I); (a0, a1, a2, b) per pixel.
+            // The window's fit: a = (Σ + εI)⁻¹ cov(I, p), b = mean(p) - a·mean(I); (a0, a1, a2, b) per pixel
+            // (`m`: the window's mean colour in lanes 0..3).
             for (((st, sm), m), v) in cs.stats.iter_mut().zip(&cs.means).zip(mean_i).zip(inv) {
                 let cov = [sm[1] - m[0] * sm[0], sm[2] - m[1] * sm[0], sm[3] - m[2] * sm[0]];
                 let a0 = v[0] * cov[0] + v[1] * cov[1] + v[2] * cov[2];
@@ -418,18 +406,6 @@ impl GuidedFilter {
             *q = 1.0 - sum;
         }
     }
-}
-
-/// [`GuidedFilter::apply`] with a filter made for this call (keep a [`GuidedFilter`] to reuse its buffers).
-pub fn guided_filter_probabilities(
-    guide: [&[f32]; 3],
-    probs: &mut [f32],
-    c: usize,
-    w: usize,
-    h: usize,
-    params: GuidedRefine,
-) {
-    GuidedFilter::new(w, h, params).apply(guide, probs, c);
 }
 
 /// e^x for x <= 0 (the softmax's shifted logits), to within ~1e-5 relative (the f32 rounding of x·log2 e
@@ -546,13 +522,10 @@ mod tests {
         }
         let before = |x: usize, p: &[f32]| p[n + 5 * w + x] > p[2 * n + 5 * w + x];
         assert!(before(21, &probs), "the blurred input labels x = 21 as class 1");
-        guided_filter_probabilities(
+        GuidedFilter::new(w, h, GuidedRefine { radius: 6, eps: 1e-4, subsample: 1 }).apply(
             [&guide[0], &guide[1], &guide[2]],
             &mut probs,
             c,
-            w,
-            h,
-            GuidedRefine { radius: 6, eps: 1e-4, subsample: 1 },
         );
         for x in 0..w {
             assert_eq!(before(x, &probs), x < 20, "x = {x}");
