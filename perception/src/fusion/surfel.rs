@@ -1,8 +1,8 @@
 //! One surfel: a small oriented disc of surface with its confidence, age, colour and label histogram.
 
-/// Label bins kept per surfel: ids `0..MAX_LABELS` (`scenes::ObjectClass` uses 0..=5); other ids count as
-/// unknown.
-pub const MAX_LABELS: usize = 8;
+/// Label bins kept per surfel: ids `0..MAX_LABELS`, one per `scenes::ObjectClass`; other ids count as
+/// unknown. (Each bin is 4 bytes of every surfel, and the map is read whole several times a frame.)
+pub const MAX_LABELS: usize = scenes::ObjectClass::ALL.len();
 /// Label of a surfel that has never been given one.
 pub const NO_LABEL: u8 = u8::MAX;
 
