@@ -1,6 +1,7 @@
 //! The shipped segmentation model run by the pure-Rust interpreter: equality with the PyTorch outputs saved
 //! by `training/segtrain/export.py` (models/fixtures), the guided-filter refinement against the labels
-//! `training/segtrain/refine.py` saved for the same images, and clear errors for bad model files.
+//! `training/segtrain/refine.py` saved for the same images (with and without flip averaging), and clear errors
+//! for bad model files.
 
 use std::path::{Path, PathBuf};
 
@@ -10,7 +11,7 @@ use perception::segmentation::postprocess::{
     argmax_labels, upsample_labels, upsample_logits_argmax, Upsampling,
 };
 use perception::segmentation::refine::Refinement;
-use perception::segmentation::{CnnSegmenter, SegmentationError, EXPECTED_INPUT_SHAPE};
+use perception::segmentation::{CnnSegmenter, SegmentationError, Segmenter, EXPECTED_INPUT_SHAPE};
 use prost::Message;
 
 fn models_dir() -> PathBuf {
@@ -133,6 +134,42 @@ fn the_guided_refinement_matches_the_training_package_on_the_fixture_images() {
         assert!(changed > 0.0005, "{name}: the refinement changed only {changed:.5} of the labels");
         // The frame-size labels are the bilinear upsampling of the refined scores.
         assert_eq!(seg.segment_rgb(&rgb).unwrap(), upsample_logits_argmax(&scores, c, w, h, factor));
+    }
+}
+
+#[test]
+fn flip_averaging_matches_the_training_package_on_the_fixture_images() {
+    let fx = fixtures();
+    let mut plain = CnnSegmenter::load(model_path()).expect("the shipped model loads");
+    let mut seg = CnnSegmenter::load(model_path()).unwrap().with_flip_average(true);
+    assert!(!plain.flip_average(), "flip averaging is opt-in");
+    assert!(seg.name().contains("flip-averaged"), "{}", seg.name());
+    let spec = seg.spec().clone();
+    let (c, w, h) = (spec.num_classes(), spec.width, spec.height);
+    let dir = models_dir().join("fixtures");
+    for img in fx["images"].as_array().unwrap() {
+        let name = img["name"].as_str().unwrap();
+        let rgb: RgbImage = image::open(dir.join(format!("{name}.rgb.png"))).unwrap().to_rgb8();
+        let want: GrayImage =
+            image::open(dir.join(format!("{name}.flip_refined_labels.png"))).unwrap().to_luma8();
+        let (scores, _) = seg.scores(&rgb).unwrap();
+        let n = (w * h) as usize;
+        for i in (0..n).step_by(97) {
+            let s: f32 = (0..c).map(|k| scores[k * n + i]).sum();
+            assert!((s - 1.0).abs() < 1e-4, "{name}: pixel {i} sums to {s}");
+        }
+        let got = argmax_labels(&scores, c, w, h);
+        let without = argmax_labels(&plain.scores(&rgb).unwrap().0, c, w, h);
+        let agree = |a: &GrayImage, b: &GrayImage| {
+            a.as_raw().iter().zip(b.as_raw()).filter(|(x, y)| x == y).count() as f64 / a.as_raw().len() as f64
+        };
+        let (same, changed) = (agree(&got, &want), 1.0 - agree(&got, &without));
+        eprintln!("{name}: flip-averaged labels agree with segtrain.refine on {same:.5}; flipping changed {changed:.4}");
+        assert!(
+            same >= 0.999,
+            "{name}: flip-averaged labels agree with the training package on only {same:.5}"
+        );
+        assert!(changed > 0.0002, "{name}: flip averaging changed only {changed:.5} of the labels");
     }
 }
 

@@ -70,6 +70,10 @@ pub struct PerceptionOptions {
     /// Off: SegICP as published (6 DoF). Recorded in the manifest.
     #[arg(long)]
     pub upright: bool,
+    /// Flip averaging in the CNN: it also segments each frame mirrored and averages the two probability maps
+    /// (held-out IoU +0.008, twice the inference time). Off by default; recorded in the manifest.
+    #[arg(long)]
+    pub flip_average: bool,
 }
 
 /// The perception configuration as recorded in manifests (what must match across shards).
@@ -89,6 +93,9 @@ pub struct PerceptionConfig {
     /// Registration with the upright prior (`--upright`; manifests written before this field: off).
     #[serde(default)]
     pub upright: bool,
+    /// CNN flip averaging (`--flip-average`; manifests written before this field: off).
+    #[serde(default)]
+    pub flip_average: bool,
 }
 
 impl PerceptionOptions {
@@ -136,7 +143,8 @@ impl PerceptionOptions {
             LabelsArg::Oracle => None,
             LabelsArg::Cnn => Some(
                 CnnSegmenter::load(&self.model)
-                    .with_context(|| format!("loading the segmentation model {}", self.model.display()))?,
+                    .with_context(|| format!("loading the segmentation model {}", self.model.display()))?
+                    .with_flip_average(self.flip_average),
             ),
         };
         Ok((camera, calibration_used, cnn))
@@ -165,6 +173,7 @@ impl PerceptionOptions {
                 .flatten(),
             fusion: self.fusion()?,
             upright: self.upright,
+            flip_average: self.flip_average && labels == LabelSource::Cnn,
         })
     }
 }

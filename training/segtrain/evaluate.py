@@ -1,7 +1,7 @@
 """Held-out metrics of an exported ONNX file (onnxruntime, one thread) or of a checkpoint (PyTorch), the same
 numbers as at the end of training (``segtrain.train.evaluate``), plus the confusion matrix.
 
-    python -m segtrain.evaluate --onnx ../models/segnet.onnx --data DIR [--refine] [--out metrics.json]
+    python -m segtrain.evaluate --onnx ../models/segnet.onnx --data DIR [--refine] [--flip] [--out metrics.json]
     python -m segtrain.evaluate --checkpoint runs/segnet2/model_cal.pt --variant "SegNet" --data DIR --out m.json
 """
 
@@ -44,12 +44,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--data", required=True)
     ap.add_argument("--split", default="heldout")
     ap.add_argument("--refine", action="store_true", help="score the guided-filter refined labels (the Rust default)")
+    ap.add_argument("--flip", action="store_true", help="average with the mirrored image's probabilities (Rust: flip averaging)")
     ap.add_argument("--out", help="write the metrics JSON here")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     model = OrtModel(args.onnx) if args.onnx else load_segnet(args.checkpoint)
     x, y = load_split(args.data, args.split)
-    metrics = evaluate(model, x, y, refine=args.refine)
+    metrics = evaluate(model, x, y, refine=args.refine, flip=args.flip)
     metrics["onnx"] = args.onnx
     metrics["checkpoint"] = args.checkpoint
     if args.variant:

@@ -88,6 +88,9 @@ def export(checkpoint: str, out: str, metrics: dict | None) -> onnx.ModelProto:
     if metrics:
         meta["segicp.variant"] = metrics.get("variant", "")
         meta["segicp.heldout_mean_iou_engine_funnel_bottle"] = f"{metrics['mean_iou_engine_funnel_bottle']:.4f}"
+        if "refined_eval" in metrics:  # train.py scores the guided-filter refined labels too
+            refined = metrics["refined_eval"]["mean_iou_engine_funnel_bottle"]
+            meta["segicp.heldout_mean_iou_engine_funnel_bottle_refined"] = f"{refined:.4f}"
     for k, v in meta.items():
         e = m.metadata_props.add()
         e.key, e.value = k, v

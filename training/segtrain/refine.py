@@ -11,7 +11,7 @@ guide = the network input's colours in 0..1).
 The first prints the mean IoU (engine, funnel, oil bottle) of the plain argmax and of each (radius, eps); the
 shipped parameters were chosen this way on the training split, and the held-out split reports them. The
 second writes, for every fixture image of fixtures.json, the refined network-size labels the Rust test
-compares with (`NAME.refined_labels.png`).
+compares with (`NAME.refined_labels.png`, and with flip averaging `NAME.flip_refined_labels.png`).
 """
 
 from __future__ import annotations
@@ -108,8 +108,23 @@ def refined_labels(
     rgb_u8: np.ndarray, logits: np.ndarray, r: int = DEFAULT_RADIUS, eps: float = DEFAULT_EPS, s: int = DEFAULT_SUBSAMPLE
 ) -> np.ndarray:
     """Network-size RGB (H, W, 3) uint8 and its logits (C, H, W) -> refined argmax labels (H, W)."""
+    return refined_labels_from_probs(rgb_u8, softmax(logits.astype(np.float32)), r, eps, s)
+
+
+def refined_labels_from_probs(
+    rgb_u8: np.ndarray, probs: np.ndarray, r: int = DEFAULT_RADIUS, eps: float = DEFAULT_EPS, s: int = DEFAULT_SUBSAMPLE
+) -> np.ndarray:
+    """As ``refined_labels`` from class probabilities (C, H, W) summing to one per pixel."""
     guide = np.ascontiguousarray(rgb_u8.astype(np.float32).transpose(2, 0, 1) / np.float32(255.0))
-    return guided_filter(guide, softmax(logits.astype(np.float32)), r, eps, s).argmax(0).astype(np.uint8)
+    return guided_filter(guide, probs.astype(np.float32), r, eps, s).argmax(0).astype(np.uint8)
+
+
+def flip_averaged_probs(run, small_u8: np.ndarray) -> np.ndarray:
+    """Mean class probabilities of the network on the image and on its left-right mirror (mirrored back):
+    the Rust segmenter's flip averaging. ``run`` maps a network-size uint8 image to its logits (C, H, W)."""
+    a = softmax(run(small_u8).astype(np.float32))
+    b = softmax(run(np.ascontiguousarray(small_u8[:, ::-1])).astype(np.float32))[:, :, ::-1]
+    return (0.5 * (a + b)).astype(np.float32)
 
 
 def mean_iou(pred: np.ndarray, truth: np.ndarray) -> tuple[float, list[float]]:
@@ -153,7 +168,9 @@ def main(argv: list[str] | None = None) -> None:
             small = box_reduce(rgb, rgb.shape[1] // 320)
             lab = refined_labels(small, run(small), DEFAULT_RADIUS, DEFAULT_EPS, DEFAULT_SUBSAMPLE)
             Image.fromarray(lab).save(fx / f"{e['name']}.refined_labels.png")
-            print("wrote", fx / f"{e['name']}.refined_labels.png")
+            flip = refined_labels_from_probs(small, flip_averaged_probs(run, small))
+            Image.fromarray(flip).save(fx / f"{e['name']}.flip_refined_labels.png")
+            print("wrote", fx / f"{e['name']}.refined_labels.png", "and .flip_refined_labels.png")
         return
     if not args.data:
         ap.error("--data or --fixtures")

@@ -6,6 +6,9 @@ Loss of the segmentor: class-weighted cross-entropy, plus (``--adversarial``) ``
 -- the segmentor is trained to make the discriminator take its predictions for ground truth. The discriminator
 is trained on (image, scaled true label map) = 1 and (image, predicted probabilities) = 0. The adversarial term
 ramps up linearly after a warm-up of plain cross-entropy (``--warmup``, fraction of the budget).
+``--refine-loss W`` adds W times the cross-entropy (and soft Dice) of the guided-filter *refined* probabilities
+(``segtrain.guided_torch``, the labels the Rust segmenter outputs): the network is trained through its
+post-processing.
 
 Training runs for a wall-clock budget (``--minutes``), with a cosine learning-rate decay over that budget, so that
 both variants get the same CPU time. Random crops (``--crop``) and horizontal flips; seeded.
@@ -24,9 +27,10 @@ import torch
 import torch.nn.functional as F
 
 from .data import MEAN, STD, load_split, normalise, summary
+from .guided_torch import guided_filter
 from .metrics import confusion, iou_from_confusion
 from .model import CLASSES, Discriminator, SegNetLite, bottleneck_depth, scaled_ground_truth
-from .refine import refined_labels
+from .refine import refined_labels_from_probs
 
 
 def class_weights(fractions: list[float], power: float = 0.25) -> torch.Tensor:
@@ -37,11 +41,10 @@ def class_weights(fractions: list[float], power: float = 0.25) -> torch.Tensor:
     return torch.tensor(w, dtype=torch.float32)
 
 
-def soft_dice(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+def soft_dice(probs: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """1 - soft Dice over the batch, averaged over the foreground classes (1..C-1): an overlap term that does
     not let the large background class dominate, so the small classes (funnel, bottle, cap) count as much as
-    the engine."""
-    probs = logits.softmax(1)
+    the engine. ``probs``: (N, C, H, W) class probabilities."""
     onehot = F.one_hot(target, probs.shape[1]).permute(0, 3, 1, 2).to(probs.dtype)
     inter = (probs * onehot).sum((0, 2, 3))
     denom = probs.sum((0, 2, 3)) + onehot.sum((0, 2, 3))
@@ -64,10 +67,13 @@ def colour_jitter(xb: np.ndarray, rng: np.random.Generator, amount: float) -> np
     return np.ascontiguousarray(x.transpose(0, 3, 1, 2).astype(np.float32))
 
 
-def evaluate(model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int = 8, refine: bool = False) -> dict:
+def evaluate(
+    model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int = 8, refine: bool = False, flip: bool = False
+) -> dict:
     """Per-class IoU and the confusion matrix (rows: truth, columns: prediction) over the whole split, plus the mean and σ over images of the per-image mean IoU over
     engine, funnel and oil bottle (classes present in the image's truth or prediction). ``refine``: score the
-    guided-filter refined labels (``segtrain.refine``, the Rust segmenter's default) instead of the argmax."""
+    guided-filter refined labels (``segtrain.refine``, the Rust segmenter's default) instead of the argmax.
+    ``flip``: average the class probabilities with the mirrored image's (the Rust segmenter's flip averaging)."""
 
     model.eval()
     n_cls = len(CLASSES)
@@ -75,12 +81,15 @@ def evaluate(model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int
     per_image = []
     with torch.no_grad():
         for s in range(0, len(x_u8), batch):
-            xb = torch.from_numpy(normalise(x_u8[s : s + batch]))
-            logits = model(xb).numpy()
+            xs = x_u8[s : s + batch]
+            probs = model(torch.from_numpy(normalise(xs))).softmax(1).numpy()
+            if flip:
+                mirrored = model(torch.from_numpy(normalise(np.ascontiguousarray(xs[:, :, ::-1])))).softmax(1).numpy()
+                probs = 0.5 * (probs + mirrored[:, :, :, ::-1])
             if refine:
-                pred = np.stack([refined_labels(x_u8[s + i], l) for i, l in enumerate(logits)])
+                pred = np.stack([refined_labels_from_probs(xs[i], p) for i, p in enumerate(probs)])
             else:
-                pred = logits.argmax(1)
+                pred = probs.argmax(1)
             for p, t in zip(pred, y[s : s + batch]):
                 c = confusion(p, t, n_cls)
                 cm += c
@@ -95,6 +104,7 @@ def evaluate(model: torch.nn.Module, x_u8: np.ndarray, y: np.ndarray, batch: int
         "per_image_sigma_iou": float(np.std(per_image)) if per_image else None,
         "images": int(len(x_u8)),
         "refined": refine,
+        "flip_averaged": flip,
         "pixel_accuracy": float(np.trace(cm) / cm.sum()),
         "confusion_truth_rows": cm.tolist(),
     }
@@ -117,6 +127,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--init-disc", help="start the discriminator from this checkpoint")
     ap.add_argument("--weight-power", type=float, default=0.25, help="class weights (f_bg/f_c)^p of the cross-entropy")
     ap.add_argument("--dice", type=float, default=0.0, help="weight of the soft-Dice term (foreground classes)")
+    ap.add_argument(
+        "--refine-loss", type=float, default=0.0, help="weight of the losses on the guided-filter refined probabilities"
+    )
     ap.add_argument("--jitter", type=float, default=0.0, help="colour jitter amount (0 = none)")
     ap.add_argument("--save-every", type=float, default=10.0, help="minutes between intermediate checkpoints")
     args = ap.parse_args(argv)
@@ -188,8 +201,19 @@ def main(argv: list[str] | None = None) -> None:
         loss = ce
         dice = torch.zeros(())
         if args.dice > 0:
-            dice = soft_dice(logits, yt)
+            dice = soft_dice(logits.softmax(1), yt)
             loss = loss + args.dice * dice
+        ref = torch.zeros(())
+        if args.refine_loss > 0:
+            # The same losses on the guided-filter refined probabilities (the labels the Rust segmenter
+            # outputs), guided by the image the network saw. The filter can overshoot [0, 1]: clamped, so
+            # overshooting earns nothing.
+            guide = (xt * torch.tensor(STD).view(1, 3, 1, 1) + torch.tensor(MEAN).view(1, 3, 1, 1)).detach()
+            q = guided_filter(guide, logits.softmax(1)).clamp(1e-4, 1.0)
+            ref = F.nll_loss(q.log(), yt, weight=weights)
+            if args.dice > 0:
+                ref = ref + args.dice * soft_dice(q, yt)
+            loss = loss + args.refine_loss * ref
         adv_g = torch.zeros(())
         d_loss = torch.zeros(())
         lam = 0.0
@@ -218,7 +242,7 @@ def main(argv: list[str] | None = None) -> None:
         ema = ce.item() if ema is None else 0.98 * ema + 0.02 * ce.item()
         if step % 50 == 0:
             say(
-                f"step {step} t {time.time() - t0:.0f}s lr {lr:.2e} ce {ema:.4f} dice {dice.item():.3f} adv {adv_g.item():.3f} d {d_loss.item():.3f} lam {lam:.3f}"
+                f"step {step} t {time.time() - t0:.0f}s lr {lr:.2e} ce {ema:.4f} dice {dice.item():.3f} ref {ref.item():.4f} adv {adv_g.item():.3f} d {d_loss.item():.3f} lam {lam:.3f}"
             )
     train_s = time.time() - t0
     say(f"trained {step} steps in {train_s:.0f} s")
@@ -227,6 +251,7 @@ def main(argv: list[str] | None = None) -> None:
         torch.save(disc.state_dict(), out / "disc.pt")
     x_held, y_held = load_split(args.data, "heldout")
     metrics = evaluate(model, x_held, y_held)
+    metrics["refined_eval"] = evaluate(model, x_held, y_held, refine=True)
     metrics.update(
         {
             "variant": "SegNet-A (adversarial)" if args.adversarial else "SegNet (cross-entropy only)",
@@ -245,6 +270,7 @@ def main(argv: list[str] | None = None) -> None:
             "dice": args.dice,
             "weight_power": args.weight_power,
             "jitter": args.jitter,
+            "refine_loss": args.refine_loss,
             "bottleneck": bottleneck_depth(model.state_dict()),
         }
     )

@@ -85,6 +85,7 @@ pub struct CnnSegmenter<B: Backend> {
     backend: B,
     upsampling: Upsampling,
     refinement: Refinement,
+    flip_average: bool,
     /// The guided filter's buffers, kept between frames (built on first use, rebuilt when the
     /// refinement changes).
     filter: Option<GuidedFilter>,
@@ -110,8 +111,23 @@ impl<B: Backend> CnnSegmenter<B> {
             backend,
             upsampling: Upsampling::default(),
             refinement: Refinement::default(),
+            flip_average: false,
             filter: None,
         }
+    }
+
+    /// The same segmenter with (or without) flip averaging: the network also runs on the image mirrored
+    /// left to right, and the two class-probability maps (the mirror's mirrored back) are averaged before
+    /// the refinement and the argmax. Twice the inference time; held-out mean IoU +0.008 for the shipped
+    /// model (models/MODEL_CARD.md). Off by default.
+    pub fn with_flip_average(mut self, on: bool) -> Self {
+        self.flip_average = on;
+        self
+    }
+
+    /// Whether flip averaging is on.
+    pub fn flip_average(&self) -> bool {
+        self.flip_average
     }
 
     /// The same segmenter with another refinement of the network's output (default
@@ -162,9 +178,10 @@ impl<B: Backend> CnnSegmenter<B> {
         Ok((self.backend.infer(input, &self.spec)?, factor))
     }
 
-    /// Per-class scores `[1, C, H, W]` at the model size for `rgb` and the reduction factor: the logits, or
-    /// with [`Refinement::Guided`] the class probabilities refined by the guided filter (guided by the
-    /// network-size image the model saw). The argmax of either is the label.
+    /// Per-class scores `[1, C, H, W]` at the model size for `rgb` and the reduction factor: the logits; with
+    /// flip averaging the mean class probabilities of the image and its mirror; with [`Refinement::Guided`]
+    /// the class probabilities refined by the guided filter (guided by the network-size image the model
+    /// saw). The argmax of any of them is the label.
     ///
     /// # Errors
     /// As [`CnnSegmenter::logits`].
@@ -186,9 +203,18 @@ impl<B: Backend> CnnSegmenter<B> {
                     .collect(),
             ),
         };
+        let mirrored = self.flip_average.then(|| mirror_rows(input.clone(), w));
         let mut scores = self.backend.infer(input, &self.spec)?;
-        if let (Refinement::Guided(params), Some(g)) = (self.refinement, guide) {
+        if let Some(m) = mirrored {
+            let mut other = mirror_rows(self.backend.infer(m, &self.spec)?, w);
             softmax_planes(&mut scores, c, n);
+            softmax_planes(&mut other, c, n);
+            scores.iter_mut().zip(&other).for_each(|(a, b)| *a = 0.5 * (*a + b));
+        }
+        if let (Refinement::Guided(params), Some(g)) = (self.refinement, guide) {
+            if !self.flip_average {
+                softmax_planes(&mut scores, c, n);
+            }
             let (g0, rest) = g.split_at(n);
             let (g1, g2) = rest.split_at(n);
             self.filter.get_or_insert_with(|| GuidedFilter::new(w, h, params)).apply(
@@ -215,12 +241,19 @@ impl<B: Backend> CnnSegmenter<B> {
     }
 }
 
+/// Planes of rows `w` wide (any number of planes), each row reversed: the image mirrored left to right.
+fn mirror_rows(mut planes: Vec<f32>, w: usize) -> Vec<f32> {
+    planes.chunks_exact_mut(w).for_each(<[f32]>::reverse);
+    planes
+}
+
 impl<B: Backend> Segmenter for CnnSegmenter<B> {
     fn name(&self) -> String {
         format!(
-            "cnn ({}, {}, {}, {} upsampling)",
+            "cnn ({}, {}, {}{}, {} upsampling)",
             self.backend.engine(),
             self.spec.path.display(),
+            if self.flip_average { "flip-averaged, " } else { "" },
             self.refinement.describe(),
             self.upsampling.name()
         )
