@@ -51,6 +51,9 @@ pub struct PipelineBenchArgs {
     /// where ORT's spinning worker competes with the loop's rayon threads).
     #[arg(long, default_value_t = 1)]
     pub ort_threads: usize,
+    /// Flip averaging in the CNN (it also segments each frame mirrored; twice the inference time).
+    #[arg(long)]
+    pub flip_average: bool,
     /// Diff-IK steps timed.
     #[arg(long, default_value_t = 300)]
     pub ik_calls: usize,
@@ -84,11 +87,14 @@ impl Cnn {
     fn load(args: &PipelineBenchArgs) -> anyhow::Result<Self> {
         let what = || format!("loading the segmentation model {}", args.model.display());
         match args.segmenter {
-            SegmenterEngine::Rust => Ok(Cnn::Rust(CnnSegmenter::load(&args.model).with_context(what)?)),
+            SegmenterEngine::Rust => Ok(Cnn::Rust(
+                CnnSegmenter::load(&args.model).with_context(what)?.with_flip_average(args.flip_average),
+            )),
             #[cfg(feature = "ort")]
             SegmenterEngine::Ort => Ok(Cnn::Ort(
                 perception::segmentation::OrtBackend::load(&args.model, None, args.ort_threads)
-                    .with_context(what)?,
+                    .with_context(what)?
+                    .with_flip_average(args.flip_average),
             )),
             #[cfg(not(feature = "ort"))]
             SegmenterEngine::Ort => anyhow::bail!(
@@ -99,10 +105,17 @@ impl Cnn {
     }
 
     fn engine(&self) -> String {
-        match self {
-            Cnn::Rust(_) => "pure Rust".into(),
+        let (engine, flip) = match self {
+            Cnn::Rust(c) => ("pure Rust".to_string(), c.flip_average()),
             #[cfg(feature = "ort")]
-            Cnn::Ort(c) => format!("ONNX Runtime, {} intra-op threads", c.backend().threads()),
+            Cnn::Ort(c) => {
+                (format!("ONNX Runtime, {} intra-op threads", c.backend().threads()), c.flip_average())
+            }
+        };
+        if flip {
+            format!("{engine}, flip-averaged")
+        } else {
+            engine
         }
     }
 
