@@ -40,7 +40,7 @@ pub struct SegmentArgs {
     #[arg(long, default_value = "guided")]
     pub refine: Refinement,
     /// Flip averaging: also segment each frame mirrored left to right and average the two class-probability
-    /// maps before the refinement (held-out mean IoU +0.008; twice the inference time).
+    /// maps before the refinement (held-out mean IoU 0.950 -> 0.954; twice the inference time).
     #[arg(long)]
     pub flip_average: bool,
     /// Segment at most this many frames.

@@ -71,7 +71,7 @@ pub struct PerceptionOptions {
     #[arg(long)]
     pub upright: bool,
     /// Flip averaging in the CNN: it also segments each frame mirrored and averages the two probability maps
-    /// (held-out IoU +0.008, twice the inference time). Off by default; recorded in the manifest.
+    /// (held-out IoU 0.950 -> 0.954, twice the inference time). Off by default; recorded in the manifest.
     #[arg(long)]
     pub flip_average: bool,
 }

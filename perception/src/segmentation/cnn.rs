@@ -118,8 +118,8 @@ impl<B: Backend> CnnSegmenter<B> {
 
     /// The same segmenter with (or without) flip averaging: the network also runs on the image mirrored
     /// left to right, and the two class-probability maps (the mirror's mirrored back) are averaged before
-    /// the refinement and the argmax. Twice the inference time; held-out mean IoU +0.008 for the shipped
-    /// model (models/MODEL_CARD.md). Off by default.
+    /// the refinement and the argmax. Twice the inference time; held-out mean IoU 0.950 -> 0.954 for the
+    /// shipped model (models/MODEL_CARD.md). Off by default.
     pub fn with_flip_average(mut self, on: bool) -> Self {
         self.flip_average = on;
         self
