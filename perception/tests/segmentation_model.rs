@@ -102,6 +102,26 @@ fn pure_rust_inference_matches_pytorch_on_the_fixture_images() {
     }
 }
 
+/// Share of pixels where two label images agree.
+fn agree(a: &GrayImage, b: &GrayImage) -> f64 {
+    a.as_raw().iter().zip(b.as_raw()).filter(|(x, y)| x == y).count() as f64 / a.as_raw().len() as f64
+}
+
+/// A fixture image and one of its saved label images (`NAME.rgb.png`, `NAME.{suffix}.png`).
+fn fixture_pair(name: &str, suffix: &str) -> (RgbImage, GrayImage) {
+    let dir = models_dir().join("fixtures");
+    let rgb = image::open(dir.join(format!("{name}.rgb.png"))).unwrap().to_rgb8();
+    (rgb, image::open(dir.join(format!("{name}.{suffix}.png"))).unwrap().to_luma8())
+}
+
+/// Every 97th pixel's class scores sum to one (probabilities, not logits).
+fn assert_probabilities(name: &str, scores: &[f32], c: usize, n: usize) {
+    for i in (0..n).step_by(97) {
+        let s: f32 = (0..c).map(|k| scores[k * n + i]).sum();
+        assert!((s - 1.0).abs() < 1e-4, "{name}: pixel {i} sums to {s}");
+    }
+}
+
 #[test]
 fn the_guided_refinement_matches_the_training_package_on_the_fixture_images() {
     let fx = fixtures();
@@ -109,23 +129,14 @@ fn the_guided_refinement_matches_the_training_package_on_the_fixture_images() {
     assert_eq!(seg.refinement(), Refinement::default(), "the guided filter is the default");
     let spec = seg.spec().clone();
     let (c, w, h) = (spec.num_classes(), spec.width, spec.height);
-    let dir = models_dir().join("fixtures");
     for img in fx["images"].as_array().unwrap() {
         let name = img["name"].as_str().unwrap();
-        let rgb: RgbImage = image::open(dir.join(format!("{name}.rgb.png"))).unwrap().to_rgb8();
-        let want: GrayImage = image::open(dir.join(format!("{name}.refined_labels.png"))).unwrap().to_luma8();
-        let torch: GrayImage = image::open(dir.join(format!("{name}.torch_labels.png"))).unwrap().to_luma8();
+        let (rgb, want) = fixture_pair(name, "refined_labels");
+        let (_, torch) = fixture_pair(name, "torch_labels");
         let (scores, factor) = seg.scores(&rgb).unwrap();
         // Probabilities: each pixel's refined scores still sum to one.
-        let n = (w * h) as usize;
-        for i in (0..n).step_by(97) {
-            let s: f32 = (0..c).map(|k| scores[k * n + i]).sum();
-            assert!((s - 1.0).abs() < 1e-4, "{name}: pixel {i} sums to {s}");
-        }
+        assert_probabilities(name, &scores, c, (w * h) as usize);
         let got = argmax_labels(&scores, c, w, h);
-        let agree = |a: &GrayImage, b: &GrayImage| {
-            a.as_raw().iter().zip(b.as_raw()).filter(|(x, y)| x == y).count() as f64 / a.as_raw().len() as f64
-        };
         let (same, changed) = (agree(&got, &want), 1.0 - agree(&got, &torch));
         eprintln!(
             "{name}: refined labels agree with segtrain.refine on {same:.5}; refinement changed {changed:.4}"
@@ -146,23 +157,13 @@ fn flip_averaging_matches_the_training_package_on_the_fixture_images() {
     assert!(seg.name().contains("flip-averaged"), "{}", seg.name());
     let spec = seg.spec().clone();
     let (c, w, h) = (spec.num_classes(), spec.width, spec.height);
-    let dir = models_dir().join("fixtures");
     for img in fx["images"].as_array().unwrap() {
         let name = img["name"].as_str().unwrap();
-        let rgb: RgbImage = image::open(dir.join(format!("{name}.rgb.png"))).unwrap().to_rgb8();
-        let want: GrayImage =
-            image::open(dir.join(format!("{name}.flip_refined_labels.png"))).unwrap().to_luma8();
+        let (rgb, want) = fixture_pair(name, "flip_refined_labels");
         let (scores, _) = seg.scores(&rgb).unwrap();
-        let n = (w * h) as usize;
-        for i in (0..n).step_by(97) {
-            let s: f32 = (0..c).map(|k| scores[k * n + i]).sum();
-            assert!((s - 1.0).abs() < 1e-4, "{name}: pixel {i} sums to {s}");
-        }
+        assert_probabilities(name, &scores, c, (w * h) as usize);
         let got = argmax_labels(&scores, c, w, h);
         let without = argmax_labels(&plain.scores(&rgb).unwrap().0, c, w, h);
-        let agree = |a: &GrayImage, b: &GrayImage| {
-            a.as_raw().iter().zip(b.as_raw()).filter(|(x, y)| x == y).count() as f64 / a.as_raw().len() as f64
-        };
         let (same, changed) = (agree(&got, &want), 1.0 - agree(&got, &without));
         eprintln!("{name}: flip-averaged labels agree with segtrain.refine on {same:.5}; flipping changed {changed:.4}");
         assert!(
