@@ -205,16 +205,16 @@ impl<B: Backend> CnnSegmenter<B> {
         };
         let mirrored = self.flip_average.then(|| mirror_rows(input.clone(), w));
         let mut scores = self.backend.infer(input, &self.spec)?;
+        // Both the averaging and the refinement work on probabilities; the plain argmax takes the logits.
+        if mirrored.is_some() || guide.is_some() {
+            softmax_planes(&mut scores, c, n);
+        }
         if let Some(m) = mirrored {
             let mut other = mirror_rows(self.backend.infer(m, &self.spec)?, w);
-            softmax_planes(&mut scores, c, n);
             softmax_planes(&mut other, c, n);
             scores.iter_mut().zip(&other).for_each(|(a, b)| *a = 0.5 * (*a + b));
         }
         if let (Refinement::Guided(params), Some(g)) = (self.refinement, guide) {
-            if !self.flip_average {
-                softmax_planes(&mut scores, c, n);
-            }
             let (g0, rest) = g.split_at(n);
             let (g1, g2) = rest.split_at(n);
             self.filter.get_or_insert_with(|| GuidedFilter::new(w, h, params)).apply(
