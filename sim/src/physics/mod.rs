@@ -18,7 +18,7 @@ pub mod world;
 
 pub use error::PhysicsError;
 pub use objects::ObjectSpec;
-pub use params::{PhysicsParams, RobotModel};
+pub use params::{ArmServo, PhysicsParams, RobotModel};
 pub use plan::{ControlPlan, GripperAction, GripperEvent, JointKnot, JointPath};
 pub use robot::{BodyRole, RobotSpec};
 pub use shapes::{ConvexGeometry, ConvexPiece};

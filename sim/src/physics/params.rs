@@ -27,6 +27,22 @@ pub enum RobotModel {
     ImpulseArm,
 }
 
+/// How the multibody arm's joint servos are solved (joints on impulse joints always use motors).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ArmServo {
+    /// The PD servo as an implicit joint-space spring and damper inside the multibody's dynamics: the
+    /// stiffness and damping go on the diagonal of the joint-space mass matrix the step factors anyway
+    /// (backward Euler, as MuJoCo's implicit position actuators), so the servo costs no solver rows. Gains
+    /// are `(2π·arm_servo_hz)²·I` and `2ζ·2π·arm_servo_hz·I` with `I` the joint's inertia about its axis
+    /// with the joints below held (armature included); a joint whose servo torque would exceed its effort
+    /// limit gets the limit as an explicit torque that step instead.
+    #[default]
+    ImplicitSpring,
+    /// rapier's acceleration-based joint motors: one constraint row per joint in every solver sweep, the
+    /// torque clamped to the effort limit inside the solve.
+    Motor,
+}
+
 /// Parameters of one physics world. Defaults: 1 kHz, contact tolerances at the 0.1 mm level, a stiff joint
 /// servo like a position-controlled iiwa, a 2F-85 closing at 50 mm/s with 25 N grip.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -94,6 +110,9 @@ pub struct PhysicsParams {
     /// How the robot's joints are built (multibody or impulse joints).
     #[serde(default)]
     pub robot_model: RobotModel,
+    /// How the multibody arm's servos are solved.
+    #[serde(default)]
+    pub arm_servo: ArmServo,
     /// [`RobotModel::ImpulseJoints`] only: stiffness of the servo that keeps each finger at the mean of the
     /// two fingers' travel (N/m), standing in for the 2F-85's linkage; the finger force stays limited to
     /// [`Self::grip_force_n`]. With [`FINGER_SYNC_DAMPING`] a stalled finger stops the other within
@@ -165,6 +184,7 @@ impl Default for PhysicsParams {
             sleep_after_s: 0.2,
             limits_near_only: true,
             robot_model: RobotModel::Multibody,
+            arm_servo: ArmServo::ImplicitSpring,
             finger_sync_stiffness: finger_sync_stiffness(),
         }
     }

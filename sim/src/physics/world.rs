@@ -9,7 +9,7 @@ use rapier3d_f64::dynamics::{
     MultibodyDofCoupling, MultibodyJointHandle, RigidBodyBuilder, RigidBodyHandle, SpringCoefficients,
 };
 use rapier3d_f64::geometry::{
-    ColliderBuilder, ColliderHandle, Group, InteractionGroups, InteractionTestMode,
+    ColliderBuilder, ColliderHandle, ContactPair, Group, InteractionGroups, InteractionTestMode,
 };
 use rapier3d_f64::parry::mass_properties::MassProperties;
 use rapier3d_f64::pipeline::PhysicsWorld as RapierWorld;
@@ -20,7 +20,8 @@ use super::convert::{iso_from_rapier, iso_to_rapier, mat3_to_rapier, vec_from_ra
 use super::error::PhysicsError;
 use super::objects::ObjectSpec;
 use super::params::{
-    PhysicsParams, RobotModel, FINGER_SYNC_DAMPING, LIMIT_LOOKAHEAD_STEPS, LIMIT_MARGIN_M, LIMIT_MARGIN_RAD,
+    ArmServo, PhysicsParams, RobotModel, FINGER_SYNC_DAMPING, LIMIT_LOOKAHEAD_STEPS, LIMIT_MARGIN_M,
+    LIMIT_MARGIN_RAD,
 };
 use super::plan::{ControlPlan, GripperAction};
 use super::robot::{BodyRole, MovingJointKind, RobotSpec};
@@ -174,9 +175,27 @@ pub struct PhysicsWorld {
     steps: u64,
     pair_stats: BTreeMap<(usize, usize), PairStats>,
     contacts_now: Vec<ContactNow>,
+    /// `contacts_now` does not hold the resting pairs (after construction or a restore): sum every pair.
+    contacts_stale: bool,
+    /// Per owner: its body is awake and dynamic (robot links always), scratch of `record_contacts`.
+    owner_awake: Vec<bool>,
+    /// Per owner: its colliders.
+    owner_collider_handles: Vec<Vec<ColliderHandle>>,
     q_buf: Vec<f64>,
     qd_buf: Vec<f64>,
+    /// Explicit servo torques were applied to robot bodies in the last step (saturated spring servos).
+    servo_torques: bool,
+    /// Per body: the joint's axis inertia (kg·m², arm joints only), see [`Self::update_axis_inertias`].
+    axis_inertia_buf: Vec<f64>,
+    /// Per body: centre of mass (world) and inertia in world axes, scratch for the above.
+    body_world_buf: Vec<(Point3<f64>, Matrix3<f64>)>,
 }
+
+/// Damping of each multibody joint (N·m·s/rad): rapier's default for angular joints, kept under the servo.
+const JOINT_DAMPING: f64 = 0.1;
+
+/// Index of a revolute joint's coordinate in rapier's multibody joint layout (linear x, y, z, then angular).
+const REVOLUTE_COORD: usize = 3;
 
 const G_ROBOT: Group = Group::GROUP_1;
 const G_OBJECT: Group = Group::GROUP_2;
@@ -543,9 +562,16 @@ impl PhysicsWorld {
             steps: 0,
             pair_stats: BTreeMap::new(),
             contacts_now: Vec::new(),
+            contacts_stale: true,
+            owner_awake: Vec::new(),
+            owner_collider_handles: Vec::new(),
             q_buf: Vec::new(),
             qd_buf: Vec::new(),
+            servo_torques: false,
+            axis_inertia_buf: Vec::new(),
+            body_world_buf: Vec::new(),
         };
+        world.owner_collider_handles = (0..world.owners.len()).map(|o| world.owner_colliders(o)).collect();
         world.apply_controls();
         world.update_limit_set();
         Ok(world)
@@ -637,13 +663,15 @@ impl PhysicsWorld {
     /// Sets the servo targets for the current time.
     fn apply_controls(&mut self) {
         let t = self.time_s;
+        // The implicit spring servo compares its target with the joint's position at the end of the step.
+        let t_target = if self.params.arm_servo == ArmServo::ImplicitSpring { t + self.params.dt } else { t };
         let n_arm = self.arm_joints.len();
         // Arm targets: held values, overwritten by the plan's joints.
         let mut q_t = self.ctrl.hold_q.clone();
         let mut qd_t = vec![0.0; n_arm];
         let mut grip = self.ctrl.gripper_default;
         if let Some(plan) = &self.ctrl.plan {
-            plan.arm.sample(t, &mut self.q_buf, &mut self.qd_buf);
+            plan.arm.sample(t_target, &mut self.q_buf, &mut self.qd_buf);
             for (i, &a) in self.ctrl.plan_to_arm.iter().enumerate() {
                 q_t[a] = self.q_buf[i];
                 qd_t[a] = self.qd_buf[i];
@@ -655,9 +683,25 @@ impl PhysicsWorld {
         let w = 2.0 * std::f64::consts::PI * self.params.arm_servo_hz;
         let (k, c) = (w * w, 2.0 * self.params.arm_damping_ratio * w);
         let is_impulse = |j: Option<JointRef>| matches!(j, Some(JointRef::Impulse(_)));
+        if self.servo_torques {
+            // Saturated servos' explicit torques of the last step.
+            for &h in &self.robot_bodies {
+                self.rapier.bodies[h].reset_torques(false);
+            }
+            self.servo_torques = false;
+        }
+        let spring = self.params.arm_servo == ArmServo::ImplicitSpring;
+        if spring {
+            self.update_axis_inertias();
+        }
         for i in 0..self.arm_joints.len() {
             let b = self.arm_joints[i];
             let effort = self.robot.bodies[b].joint.as_ref().map_or(0.0, |j| j.effort);
+            if spring && !is_impulse(self.robot_joints[b]) {
+                let inertia = self.axis_inertia_buf[b] + self.params.arm_armature;
+                self.set_spring_servo(b, q_t[i], qd_t[i], k * inertia, c * inertia, effort);
+                continue;
+            }
             // The multibody's acceleration-based motor scales the gains by the joint's inertia from the
             // mass matrix; an impulse joint's would use the two adjacent links only, so the gains are scaled
             // here by the inertia about the axis of everything below the joint.
@@ -718,6 +762,38 @@ impl PhysicsWorld {
         }
     }
 
+    /// [`ArmServo::ImplicitSpring`] for multibody arm joint `b`: a joint spring with rest at the target
+    /// (shifted by `damping / stiffness x target speed`, so that the implicit damper pulls towards the target
+    /// speed rather than to rest) and a joint damper, stiffness `ks` (N·m/rad) and damping `ds` (N·m·s/rad);
+    /// or, when that servo would now need more than `effort`, no spring and the effort limit as an explicit
+    /// joint torque.
+    fn set_spring_servo(&mut self, b: usize, q_target: f64, qd_target: f64, ks: f64, ds: f64, effort: f64) {
+        let Some(JointRef::Multibody(h)) = self.robot_joints[b] else { return };
+        let Some((q, qd)) = self.joint_state(b) else { return };
+        let tau = -ks * (q + qd * self.params.dt - q_target) - ds * (qd - qd_target);
+        let saturated = tau.abs() > effort;
+        let Some((mb, id)) = self.rapier.multibody_joints.get_mut(h) else { return };
+        let Some(link) = mb.link_mut(id) else { return };
+        link.joint.data.motor_axes.remove(JointAxis::AngX.into());
+        let a = link.assembly_id();
+        if saturated {
+            link.joint.set_spring(REVOLUTE_COORD, 0.0, 0.0);
+            mb.damping_mut()[a] = JOINT_DAMPING;
+        } else {
+            link.joint.set_spring(REVOLUTE_COORD, ks, q_target + ds / ks * qd_target);
+            mb.damping_mut()[a] = JOINT_DAMPING + ds;
+            return;
+        }
+        // Saturated: the limit torque about the joint axis, on the body and back on its parent.
+        let (Some(p), Some((f1, _))) = (self.robot.bodies[b].parent, self.joint_frames[b]) else { return };
+        let axis = iso_from_rapier(self.rapier.bodies[self.robot_bodies[p]].position()).rotation
+            * (f1.rotation * Vector3::x());
+        let torque = axis * effort.copysign(tau);
+        self.rapier.bodies[self.robot_bodies[b]].add_torque(vec_to_rapier(&torque), false);
+        self.rapier.bodies[self.robot_bodies[p]].add_torque(vec_to_rapier(&-torque), false);
+        self.servo_torques = true;
+    }
+
     /// The rapier data of body `b`'s joint (multibody link joint or impulse joint).
     fn joint_data_mut(&mut self, b: usize) -> Option<&mut GenericJoint> {
         match self.robot_joints.get(b).copied().flatten()? {
@@ -738,7 +814,7 @@ impl PhysicsWorld {
                 let (mb, id) = self.rapier.multibody_joints.get(h)?;
                 let link = mb.link(id)?;
                 let coord = match kind {
-                    MovingJointKind::Revolute => 3,
+                    MovingJointKind::Revolute => REVOLUTE_COORD,
                     MovingJointKind::Prismatic => 0,
                 };
                 let q = link.joint().coords()[coord];
@@ -791,6 +867,34 @@ impl PhysicsWorld {
             m += body.mass * u.cross(&r).norm_squared() + u_body.dot(&(self.body_inertia[d] * u_body));
         }
         m
+    }
+
+    /// Fills `axis_inertia_buf` with [`Self::axis_inertia`] of every arm joint, from one pass over the bodies'
+    /// world poses.
+    fn update_axis_inertias(&mut self) {
+        let n = self.robot.bodies.len();
+        self.axis_inertia_buf.resize(n, 0.0);
+        self.body_world_buf.clear();
+        for (d, body) in self.robot.bodies.iter().enumerate() {
+            let t = iso_from_rapier(self.rapier.bodies[self.robot_bodies[d]].position());
+            let r = t.rotation.to_rotation_matrix();
+            let i_world = r.matrix() * self.body_inertia[d] * r.matrix().transpose();
+            self.body_world_buf.push((t * Point3::from(body.com), i_world));
+        }
+        for &b in &self.arm_joints {
+            let (Some(p), Some((f1, _))) = (self.robot.bodies[b].parent, self.joint_frames[b]) else {
+                continue;
+            };
+            let w1 = iso_from_rapier(self.rapier.bodies[self.robot_bodies[p]].position()) * f1;
+            let u = w1.rotation * Vector3::x();
+            let o = Point3::from(w1.translation.vector);
+            let mut m = 0.0;
+            for &d in &self.subtree[b] {
+                let (c, i_world) = &self.body_world_buf[d];
+                m += self.robot.bodies[d].mass * u.cross(&(c - o)).norm_squared() + u.dot(&(i_world * u));
+            }
+            self.axis_inertia_buf[b] = m;
+        }
     }
 
     /// Puts each limited joint's limit in the solver only while the joint is near it (see
@@ -852,24 +956,68 @@ impl PhysicsWorld {
     }
 
     fn record_contacts(&mut self) {
-        self.contacts_now.clear();
+        // Pairs between owners that are both asleep or fixed were not touched by this step's solver, so their
+        // forces are last step's: they are carried over instead of summed again (the resting engine alone has
+        // ~80 collider pairs with the table and its cap). After a restore every pair is summed once.
+        self.owner_awake.clear();
+        for o in &self.owners {
+            let awake = match o.kind {
+                OwnerKind::Floor => false,
+                OwnerKind::Robot { .. } => true,
+                OwnerKind::Object(i) => {
+                    let e = &self.objects[i];
+                    !e.is_static && !self.rapier.bodies[e.body].is_sleeping()
+                }
+            };
+            self.owner_awake.push(awake);
+        }
+        let full_scan = std::mem::take(&mut self.contacts_stale);
+        let previous = std::mem::take(&mut self.contacts_now);
         let inv_dt = 1.0 / self.params.dt;
-        for pair in self.rapier.narrow_phase.contact_pairs() {
+        let add = |contacts: &mut Vec<ContactNow>, a: usize, b: usize, pair: &ContactPair| {
             if !pair.has_any_active_contact() {
-                continue;
+                return;
             }
             let force = pair.total_impulse_magnitude() * inv_dt;
-            let (Some(c1), Some(c2)) =
-                (self.rapier.colliders.get(pair.collider1), self.rapier.colliders.get(pair.collider2))
-            else {
-                continue;
-            };
-            let (a, b) = (c1.user_data as usize, c2.user_data as usize);
             let key = (a.min(b), a.max(b));
-            if let Some(last) = self.contacts_now.iter_mut().find(|c| (c.a, c.b) == key) {
+            if let Some(last) = contacts.iter_mut().find(|c| (c.a, c.b) == key) {
                 last.force_n += force;
             } else {
-                self.contacts_now.push(ContactNow { a: key.0, b: key.1, force_n: force });
+                contacts.push(ContactNow { a: key.0, b: key.1, force_n: force });
+            }
+        };
+        let owner_of = |h: ColliderHandle| self.rapier.colliders.get(h).map(|c| c.user_data as usize);
+        if full_scan {
+            for pair in self.rapier.narrow_phase.contact_pairs() {
+                if let (Some(a), Some(b)) = (owner_of(pair.collider1), owner_of(pair.collider2)) {
+                    add(&mut self.contacts_now, a, b, pair);
+                }
+            }
+        } else {
+            // Only the pairs of awake owners' colliders; a pair of two awake owners once, from the first.
+            for (a, colliders) in self.owner_collider_handles.iter().enumerate() {
+                if !self.owner_awake[a] {
+                    continue;
+                }
+                for &h in colliders {
+                    for pair in self.rapier.narrow_phase.contact_pairs_with(h) {
+                        let other = if pair.collider1 == h { pair.collider2 } else { pair.collider1 };
+                        let Some(b) = owner_of(other) else { continue };
+                        if b < a && self.owner_awake.get(b).copied().unwrap_or(false) {
+                            continue;
+                        }
+                        add(&mut self.contacts_now, a, b, pair);
+                    }
+                }
+            }
+        }
+        if !full_scan {
+            for c in previous {
+                let resting = !self.owner_awake.get(c.a).copied().unwrap_or(true)
+                    && !self.owner_awake.get(c.b).copied().unwrap_or(true);
+                if resting {
+                    self.contacts_now.push(c);
+                }
             }
         }
         let t = self.time_s;
@@ -1044,6 +1192,7 @@ impl PhysicsWorld {
         self.ctrl = s.ctrl.clone();
         self.pair_stats = s.pair_stats.clone();
         self.contacts_now.clear();
+        self.contacts_stale = true;
     }
 
     /// Every body's pose and velocity as raw bits, for bitwise comparisons of runs.

@@ -4,7 +4,7 @@
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use sim::physics::setup::world_from_scene;
-use sim::physics::{bench, PhysicsParams, PhysicsWorld, RobotModel};
+use sim::physics::{bench, ArmServo, PhysicsParams, PhysicsWorld, RobotModel};
 
 use super::median;
 
@@ -25,6 +25,24 @@ impl From<RobotModelChoice> for RobotModel {
             RobotModelChoice::Multibody => RobotModel::Multibody,
             RobotModelChoice::Impulse => RobotModel::ImpulseJoints,
             RobotModelChoice::ImpulseArm => RobotModel::ImpulseArm,
+        }
+    }
+}
+
+/// How the multibody arm's servos are solved (`sim::physics::ArmServo`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ArmServoChoice {
+    /// Implicit joint springs and dampers in the multibody's dynamics (the default).
+    Spring,
+    /// rapier's joint motors, one solver row each.
+    Motor,
+}
+
+impl From<ArmServoChoice> for ArmServo {
+    fn from(c: ArmServoChoice) -> Self {
+        match c {
+            ArmServoChoice::Spring => ArmServo::ImplicitSpring,
+            ArmServoChoice::Motor => ArmServo::Motor,
         }
     }
 }
@@ -56,6 +74,9 @@ pub struct PhysicsBenchArgs {
     /// Robot joints as one multibody or as impulse joints (default: `PhysicsParams`'s).
     #[arg(long, value_enum)]
     pub robot_model: Option<RobotModelChoice>,
+    /// How the multibody arm's servos are solved (default: `PhysicsParams`'s, the implicit joint springs).
+    #[arg(long, value_enum)]
+    pub arm_servo: Option<ArmServoChoice>,
     /// Also run the peers' MuJoCo capsule-arm bench (`../shared/peers/bench_mujoco.py`: the anchor
     /// "for scale", 8-13 µs per step on this machine when it was written) alternating with ours, round by
     /// round, and print the ratio: a statement that does not depend on how fast the machine is this minute.
@@ -143,6 +164,7 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
         solver_iterations: args.substeps.unwrap_or(defaults.solver_iterations),
         pgs_iterations: args.pgs_sweeps.unwrap_or(defaults.pgs_iterations),
         robot_model: args.robot_model.map_or(defaults.robot_model, RobotModel::from),
+        arm_servo: args.arm_servo.map_or(defaults.arm_servo, ArmServo::from),
         ..defaults
     };
     let mut world = PhysicsWorld::new(&spec, params.clone())?;
