@@ -117,3 +117,42 @@ fn engine_is_heavy_but_moves_when_pushed_hard() {
     assert!(gentle < 1e-4, "a 40 N push moved the engine {gentle} m");
     assert!(hard > 0.01, "a 400 N push moved the engine only {hard} m");
 }
+
+/// Contacts of resting objects are carried over from the step they were last solved in, not summed every
+/// step: the recorded contacts equal a fresh sum over every collider pair at every step, while objects fall
+/// asleep, while the arm moves, and after a restore.
+#[test]
+fn carried_over_resting_contacts_equal_a_fresh_sum() {
+    let sorted = |mut v: Vec<sim::physics::world::ContactNow>| {
+        v.sort_by_key(|c| (c.a, c.b));
+        v
+    };
+    let check = |w: &sim::physics::PhysicsWorld| {
+        let (now, fresh) = (sorted(w.contacts_now().to_vec()), sorted(w.summed_contacts()));
+        assert_eq!(now.len(), fresh.len(), "step {}: {now:?} vs {fresh:?}", w.steps());
+        for (x, y) in now.iter().zip(&fresh) {
+            assert_eq!((x.a, x.b), (y.a, y.b), "step {}", w.steps());
+            assert!((x.force_n - y.force_n).abs() <= 1e-9 * y.force_n.abs().max(1.0), "step {}", w.steps());
+        }
+    };
+    let mut w = task_world(true, vec![]);
+    let mut slept = false;
+    for _ in 0..600 {
+        w.step();
+        check(&w);
+        slept |= w.awake_objects() == 0;
+    }
+    assert!(slept, "the engine and cap never fell asleep: nothing was carried over");
+    let snap = w.snapshot();
+    w.set_plan(sim::physics::bench::sway_plan(&w, 0.5)).unwrap();
+    for _ in 0..300 {
+        w.step();
+        check(&w);
+    }
+    w.restore(&snap);
+    for _ in 0..50 {
+        w.step();
+        check(&w);
+    }
+    assert!(!w.contacts_now().is_empty());
+}

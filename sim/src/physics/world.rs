@@ -194,6 +194,20 @@ pub struct PhysicsWorld {
 /// Damping of each multibody joint (N·m·s/rad): rapier's default for angular joints, kept under the servo.
 const JOINT_DAMPING: f64 = 0.1;
 
+/// Adds the normal force of collider pair `pair` (between owners `a` and `b`) to `contacts` when it touches.
+fn add_pair(contacts: &mut Vec<ContactNow>, a: usize, b: usize, pair: &ContactPair, inv_dt: f64) {
+    if !pair.has_any_active_contact() {
+        return;
+    }
+    let force = pair.total_impulse_magnitude() * inv_dt;
+    let key = (a.min(b), a.max(b));
+    if let Some(last) = contacts.iter_mut().find(|c| (c.a, c.b) == key) {
+        last.force_n += force;
+    } else {
+        contacts.push(ContactNow { a: key.0, b: key.1, force_n: force });
+    }
+}
+
 /// Index of a revolute joint's coordinate in rapier's multibody joint layout (linear x, y, z, then angular).
 const REVOLUTE_COORD: usize = 3;
 
@@ -972,28 +986,12 @@ impl PhysicsWorld {
             self.owner_awake.push(awake);
         }
         let full_scan = std::mem::take(&mut self.contacts_stale);
-        let previous = std::mem::take(&mut self.contacts_now);
-        let inv_dt = 1.0 / self.params.dt;
-        let add = |contacts: &mut Vec<ContactNow>, a: usize, b: usize, pair: &ContactPair| {
-            if !pair.has_any_active_contact() {
-                return;
-            }
-            let force = pair.total_impulse_magnitude() * inv_dt;
-            let key = (a.min(b), a.max(b));
-            if let Some(last) = contacts.iter_mut().find(|c| (c.a, c.b) == key) {
-                last.force_n += force;
-            } else {
-                contacts.push(ContactNow { a: key.0, b: key.1, force_n: force });
-            }
-        };
-        let owner_of = |h: ColliderHandle| self.rapier.colliders.get(h).map(|c| c.user_data as usize);
         if full_scan {
-            for pair in self.rapier.narrow_phase.contact_pairs() {
-                if let (Some(a), Some(b)) = (owner_of(pair.collider1), owner_of(pair.collider2)) {
-                    add(&mut self.contacts_now, a, b, pair);
-                }
-            }
+            self.contacts_now = self.summed_contacts();
         } else {
+            let previous = std::mem::take(&mut self.contacts_now);
+            let inv_dt = 1.0 / self.params.dt;
+            let owner_of = |h: ColliderHandle| self.rapier.colliders.get(h).map(|c| c.user_data as usize);
             // Only the pairs of awake owners' colliders; a pair of two awake owners once, from the first.
             for (a, colliders) in self.owner_collider_handles.iter().enumerate() {
                 if !self.owner_awake[a] {
@@ -1006,12 +1004,10 @@ impl PhysicsWorld {
                         if b < a && self.owner_awake.get(b).copied().unwrap_or(false) {
                             continue;
                         }
-                        add(&mut self.contacts_now, a, b, pair);
+                        add_pair(&mut self.contacts_now, a, b, pair, inv_dt);
                     }
                 }
             }
-        }
-        if !full_scan {
             for c in previous {
                 let resting = !self.owner_awake.get(c.a).copied().unwrap_or(true)
                     && !self.owner_awake.get(c.b).copied().unwrap_or(true);
@@ -1030,6 +1026,22 @@ impl PhysicsWorld {
             s.peak_force_n = s.peak_force_n.max(c.force_n);
             s.last_s = t;
         }
+    }
+
+    /// The contacts of the last step summed afresh over every collider pair (what [`Self::contacts_now`]
+    /// holds, where resting pairs are carried over from the step they were last solved in).
+    pub fn summed_contacts(&self) -> Vec<ContactNow> {
+        let inv_dt = 1.0 / self.params.dt;
+        let mut out = Vec::new();
+        for pair in self.rapier.narrow_phase.contact_pairs() {
+            let (Some(c1), Some(c2)) =
+                (self.rapier.colliders.get(pair.collider1), self.rapier.colliders.get(pair.collider2))
+            else {
+                continue;
+            };
+            add_pair(&mut out, c1.user_data as usize, c2.user_data as usize, pair, inv_dt);
+        }
+        out
     }
 
     /// Contact points between two owners in the last step: (world normal, normal impulse, tangent impulse
