@@ -35,7 +35,8 @@ pub enum ArmServo {
     /// (backward Euler, as MuJoCo's implicit position actuators), so the servo costs no solver rows. Gains
     /// are `(2π·arm_servo_hz)²·I` and `2ζ·2π·arm_servo_hz·I` with `I` the joint's inertia about its axis
     /// with the joints below held (armature included); a joint whose servo torque would exceed its effort
-    /// limit gets the limit as an explicit torque that step instead.
+    /// limit gets the limit as an explicit torque that step instead. The targets are the plan's at the
+    /// current tick, as for the motors.
     #[default]
     ImplicitSpring,
     /// rapier's acceleration-based joint motors: one constraint row per joint in every solver sweep, the

@@ -676,16 +676,17 @@ impl PhysicsWorld {
 
     /// Sets the servo targets for the current time.
     fn apply_controls(&mut self) {
+        // The controller samples the plan at this tick, whichever servo runs (sampling the spring's targets
+        // at t + dt, where its implicit step compares them, tracked the flange 0.62 mm instead of 0.71 mm but
+        // let the funnel move 0.51 mm in the hand instead of 0.38 mm over `dsr trial --task both -n 20`).
         let t = self.time_s;
-        // The implicit spring servo compares its target with the joint's position at the end of the step.
-        let t_target = if self.params.arm_servo == ArmServo::ImplicitSpring { t + self.params.dt } else { t };
         let n_arm = self.arm_joints.len();
         // Arm targets: held values, overwritten by the plan's joints.
         let mut q_t = self.ctrl.hold_q.clone();
         let mut qd_t = vec![0.0; n_arm];
         let mut grip = self.ctrl.gripper_default;
         if let Some(plan) = &self.ctrl.plan {
-            plan.arm.sample(t_target, &mut self.q_buf, &mut self.qd_buf);
+            plan.arm.sample(t, &mut self.q_buf, &mut self.qd_buf);
             for (i, &a) in self.ctrl.plan_to_arm.iter().enumerate() {
                 q_t[a] = self.q_buf[i];
                 qd_t[a] = self.qd_buf[i];
