@@ -1034,28 +1034,26 @@ impl PhysicsWorld {
     pub fn summed_contacts(&self) -> Vec<ContactNow> {
         let inv_dt = 1.0 / self.params.dt;
         let mut out = Vec::new();
-        for pair in self.rapier.narrow_phase.contact_pairs() {
-            let (Some(c1), Some(c2)) =
-                (self.rapier.colliders.get(pair.collider1), self.rapier.colliders.get(pair.collider2))
-            else {
-                continue;
-            };
-            add_pair(&mut out, c1.user_data as usize, c2.user_data as usize, pair, inv_dt);
+        for (a, b, pair) in self.owner_pairs() {
+            add_pair(&mut out, a, b, pair, inv_dt);
         }
         out
+    }
+
+    /// Every collider pair of the narrow phase with the owners of its two colliders.
+    fn owner_pairs(&self) -> impl Iterator<Item = (usize, usize, &ContactPair)> + '_ {
+        self.rapier.narrow_phase.contact_pairs().filter_map(|pair| {
+            let c1 = self.rapier.colliders.get(pair.collider1)?;
+            let c2 = self.rapier.colliders.get(pair.collider2)?;
+            Some((c1.user_data as usize, c2.user_data as usize, pair))
+        })
     }
 
     /// Contact points between two owners in the last step: (world normal, normal impulse, tangent impulse
     /// magnitude, distance), for diagnostics.
     pub fn contact_points(&self, a: usize, b: usize) -> Vec<(Vector3<f64>, f64, f64, f64)> {
         let mut out = Vec::new();
-        for pair in self.rapier.narrow_phase.contact_pairs() {
-            let (Some(c1), Some(c2)) =
-                (self.rapier.colliders.get(pair.collider1), self.rapier.colliders.get(pair.collider2))
-            else {
-                continue;
-            };
-            let (x, y) = (c1.user_data as usize, c2.user_data as usize);
+        for (x, y, pair) in self.owner_pairs() {
             if (x, y) != (a, b) && (x, y) != (b, a) {
                 continue;
             }
