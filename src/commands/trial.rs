@@ -16,7 +16,7 @@ use scenes::{ObjectClass, Scene, SceneInstance};
 use sim::physics::PhysicsParams;
 use sim::scoring::{NamedPose, TaskKind, TrialInputs, TrialOutcome, TrialResult};
 
-use crate::commands::bench::physics::RobotModelChoice;
+use crate::commands::bench::physics::{ArmServoChoice, RobotModelChoice};
 use crate::pipeline::trial::{
     cap_grasp_trial_with, funnel_insertion_trial_with, offset_pose, random_placement_instance,
 };
@@ -71,6 +71,9 @@ pub struct TrialArgs {
     /// Robot joints as one multibody or as impulse joints (default: `PhysicsParams`'s).
     #[arg(long, value_enum)]
     pub robot_model: Option<RobotModelChoice>,
+    /// How the multibody arm's servos are solved (default: `PhysicsParams`'s, the implicit joint springs).
+    #[arg(long, value_enum)]
+    pub arm_servo: Option<ArmServoChoice>,
     /// Print the JSON lines instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -104,8 +107,11 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
     let path = args.out.join("results.jsonl");
     let mut file = std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
     let defaults = PhysicsParams::default();
-    let params =
-        PhysicsParams { robot_model: args.robot_model.map_or(defaults.robot_model, Into::into), ..defaults };
+    let params = PhysicsParams {
+        robot_model: args.robot_model.map_or(defaults.robot_model, Into::into),
+        arm_servo: args.arm_servo.map_or(defaults.arm_servo, Into::into),
+        ..defaults
+    };
     let tasks: &[TaskKind] = match args.task {
         TaskChoice::Grasp => &[TaskKind::CapGrasp],
         TaskChoice::Insert => &[TaskKind::FunnelInsertion],

@@ -33,8 +33,9 @@ pub enum ArmServo {
     /// The PD servo as an implicit joint-space spring and damper inside the multibody's dynamics: the
     /// stiffness and damping go on the diagonal of the joint-space mass matrix the step factors anyway
     /// (backward Euler, as MuJoCo's implicit position actuators), so the servo costs no solver rows. Gains
-    /// are `(2π·arm_servo_hz)²·I` and `2ζ·2π·arm_servo_hz·I` with `I` the joint's inertia about its axis
-    /// with the joints below held (armature included); a joint whose servo torque would exceed its effort
+    /// are `(2π·arm_servo_hz)²·I` and `2ζ·2π·arm_servo_hz·I` with `I` the joint's effective inertia from the
+    /// last step's factored joint-space matrix (`1 / (A⁻¹)ᵢᵢ` less the joint's own servo terms, armature
+    /// included: the scaling of rapier's acceleration-based motors); a joint whose servo torque would exceed its effort
     /// limit gets the limit as an explicit torque that step instead. The targets are the plan's at the
     /// current tick, as for the motors.
     #[default]

@@ -125,6 +125,10 @@ struct ControllerState {
     hold_q: Vec<f64>,
     /// Gripper command when no plan event applies yet.
     gripper_default: GripperAction,
+    /// Per body: the inertia the spring servo's gains were last scaled by (kg·m²; 0: not yet), updated every
+    /// [`SERVO_GAIN_PERIOD_STEPS`] steps.
+    #[serde(default)]
+    servo_inertia: Vec<f64>,
 }
 
 /// A saved world state; [`PhysicsWorld::restore`] brings it back bit for bit.
@@ -189,6 +193,8 @@ pub struct PhysicsWorld {
     axis_inertia_buf: Vec<f64>,
     /// Per body: centre of mass (world) and inertia in world axes, scratch for the above.
     body_world_buf: Vec<(Point3<f64>, Matrix3<f64>)>,
+    /// Scratch of [`Self::effective_inertia`] (rapier's vector type).
+    unit_buf: rapier3d_f64::math::DVector,
 }
 
 /// Damping of each multibody joint (N·m·s/rad): rapier's default for angular joints, kept under the servo.
@@ -207,6 +213,9 @@ fn add_pair(contacts: &mut Vec<ContactNow>, a: usize, b: usize, pair: &ContactPa
         contacts.push(ContactNow { a: key.0, b: key.1, force_n: force });
     }
 }
+
+/// Steps between reschedulings of the spring servo's gains (see [`PhysicsWorld::effective_inertia`]).
+const SERVO_GAIN_PERIOD_STEPS: u64 = 8;
 
 /// Index of a revolute joint's coordinate in rapier's multibody joint layout (linear x, y, z, then angular).
 const REVOLUTE_COORD: usize = 3;
@@ -571,7 +580,13 @@ impl PhysicsWorld {
             gripper,
             objects,
             owners,
-            ctrl: ControllerState { plan: None, plan_to_arm: Vec::new(), hold_q, gripper_default },
+            ctrl: ControllerState {
+                plan: None,
+                plan_to_arm: Vec::new(),
+                hold_q,
+                gripper_default,
+                servo_inertia: Vec::new(),
+            },
             time_s: 0.0,
             steps: 0,
             pair_stats: BTreeMap::new(),
@@ -584,6 +599,7 @@ impl PhysicsWorld {
             servo_torques: false,
             axis_inertia_buf: Vec::new(),
             body_world_buf: Vec::new(),
+            unit_buf: rapier3d_f64::math::DVector::zeros(0),
         };
         world.owner_collider_handles = (0..world.owners.len()).map(|o| world.owner_colliders(o)).collect();
         world.apply_controls();
@@ -706,14 +722,29 @@ impl PhysicsWorld {
             self.servo_torques = false;
         }
         let spring = self.params.arm_servo == ArmServo::ImplicitSpring;
-        if spring {
-            self.update_axis_inertias();
-        }
+        let mut axis_inertias_ready = false;
         for i in 0..self.arm_joints.len() {
             let b = self.arm_joints[i];
             let effort = self.robot.bodies[b].joint.as_ref().map_or(0.0, |j| j.effort);
             if spring && !is_impulse(self.robot_joints[b]) {
-                let inertia = self.axis_inertia_buf[b] + self.params.arm_armature;
+                // The gains are rescheduled every few steps (the inertia changes with the pose, slowly next to
+                // the servo's 80 Hz): each rescheduling costs one solve with the factored matrix per joint.
+                self.ctrl.servo_inertia.resize(self.robot.bodies.len(), 0.0);
+                let due = self.steps % SERVO_GAIN_PERIOD_STEPS == 0 || self.ctrl.servo_inertia[b] <= 0.0;
+                if due {
+                    self.ctrl.servo_inertia[b] = match self.effective_inertia(b) {
+                        Some(m) => m,
+                        None => {
+                            // Before the first step (no factored mass matrix yet).
+                            if !axis_inertias_ready {
+                                self.update_axis_inertias();
+                                axis_inertias_ready = true;
+                            }
+                            self.axis_inertia_buf[b] + self.params.arm_armature
+                        }
+                    };
+                }
+                let inertia = self.ctrl.servo_inertia[b];
                 self.set_spring_servo(b, q_t[i], qd_t[i], k * inertia, c * inertia, effort);
                 continue;
             }
@@ -882,6 +913,34 @@ impl PhysicsWorld {
             m += body.mass * u.cross(&r).norm_squared() + u_body.dot(&(self.body_inertia[d] * u_body));
         }
         m
+    }
+
+    /// The inertia multibody joint `b` presents to its servo (kg·m²): `1 / (A⁻¹)ᵢᵢ` of the joint-space matrix
+    /// `A` the last step factored (mass matrix, armature, and every joint's implicit servo terms), less this
+    /// joint's own servo terms: the joint's inertia with the other joints under their servos for one step,
+    /// the scaling rapier's acceleration-based motors use (there with no servo terms in `A`). `None` before
+    /// the first step.
+    fn effective_inertia(&mut self, b: usize) -> Option<f64> {
+        let Some(JointRef::Multibody(h)) = self.robot_joints[b] else { return None };
+        let (mb, id) = self.rapier.multibody_joints.get(h)?;
+        let link = mb.link(id)?;
+        let a = link.assembly_id();
+        let lu = mb.inv_augmented_mass();
+        let n = mb.ndofs();
+        if lu.l().nrows() != n {
+            return None;
+        }
+        let e = &mut self.unit_buf;
+        e.resize_vertically_mut(n, 0.0);
+        e.fill(0.0);
+        e[a] = 1.0;
+        if !lu.solve_mut(e) || !(e[a] > 0.0) {
+            return None;
+        }
+        let dt = self.params.dt;
+        let (k, _) = link.joint().spring(REVOLUTE_COORD);
+        let m = 1.0 / e[a] - dt * mb.damping()[a] - dt * dt * k;
+        (m > 0.0).then_some(m)
     }
 
     /// Fills `axis_inertia_buf` with [`Self::axis_inertia`] of every arm joint, from one pass over the bodies'
