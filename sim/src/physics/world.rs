@@ -730,7 +730,8 @@ impl PhysicsWorld {
                 // The gains are rescheduled every few steps (the inertia changes with the pose, slowly next to
                 // the servo's 80 Hz): each rescheduling costs one solve with the factored matrix per joint.
                 self.ctrl.servo_inertia.resize(self.robot.bodies.len(), 0.0);
-                let due = self.steps % SERVO_GAIN_PERIOD_STEPS == 0 || self.ctrl.servo_inertia[b] <= 0.0;
+                let due =
+                    self.steps.is_multiple_of(SERVO_GAIN_PERIOD_STEPS) || self.ctrl.servo_inertia[b] <= 0.0;
                 if due {
                     self.ctrl.servo_inertia[b] = match self.effective_inertia(b) {
                         Some(m) => m,
@@ -934,7 +935,7 @@ impl PhysicsWorld {
         e.resize_vertically_mut(n, 0.0);
         e.fill(0.0);
         e[a] = 1.0;
-        if !lu.solve_mut(e) || !(e[a] > 0.0) {
+        if !lu.solve_mut(e) || e[a].is_nan() || e[a] <= 0.0 {
             return None;
         }
         let dt = self.params.dt;
