@@ -189,10 +189,6 @@ pub struct PhysicsWorld {
     qd_buf: Vec<f64>,
     /// Explicit servo torques were applied to robot bodies in the last step (saturated spring servos).
     servo_torques: bool,
-    /// Per body: the joint's axis inertia (kg·m², arm joints only), see [`Self::update_axis_inertias`].
-    axis_inertia_buf: Vec<f64>,
-    /// Per body: centre of mass (world) and inertia in world axes, scratch for the above.
-    body_world_buf: Vec<(Point3<f64>, Matrix3<f64>)>,
     /// Scratch of [`Self::effective_inertia`] (rapier's vector type).
     unit_buf: rapier3d_f64::math::DVector,
 }
@@ -597,8 +593,6 @@ impl PhysicsWorld {
             q_buf: Vec::new(),
             qd_buf: Vec::new(),
             servo_torques: false,
-            axis_inertia_buf: Vec::new(),
-            body_world_buf: Vec::new(),
             unit_buf: rapier3d_f64::math::DVector::zeros(0),
         };
         world.owner_collider_handles = (0..world.owners.len()).map(|o| world.owner_colliders(o)).collect();
@@ -722,28 +716,22 @@ impl PhysicsWorld {
             self.servo_torques = false;
         }
         let spring = self.params.arm_servo == ArmServo::ImplicitSpring;
-        let mut axis_inertias_ready = false;
+        if spring {
+            self.ctrl.servo_inertia.resize(self.robot.bodies.len(), 0.0);
+        }
         for i in 0..self.arm_joints.len() {
             let b = self.arm_joints[i];
             let effort = self.robot.bodies[b].joint.as_ref().map_or(0.0, |j| j.effort);
             if spring && !is_impulse(self.robot_joints[b]) {
                 // The gains are rescheduled every few steps (the inertia changes with the pose, slowly next to
                 // the servo's 80 Hz): each rescheduling costs one solve with the factored matrix per joint.
-                self.ctrl.servo_inertia.resize(self.robot.bodies.len(), 0.0);
                 let due =
                     self.steps.is_multiple_of(SERVO_GAIN_PERIOD_STEPS) || self.ctrl.servo_inertia[b] <= 0.0;
                 if due {
-                    self.ctrl.servo_inertia[b] = match self.effective_inertia(b) {
-                        Some(m) => m,
-                        None => {
-                            // Before the first step (no factored mass matrix yet).
-                            if !axis_inertias_ready {
-                                self.update_axis_inertias();
-                                axis_inertias_ready = true;
-                            }
-                            self.axis_inertia_buf[b] + self.params.arm_armature
-                        }
-                    };
+                    // Before the first step there is no factored matrix yet: the axis inertia instead.
+                    self.ctrl.servo_inertia[b] = self
+                        .effective_inertia(b)
+                        .unwrap_or_else(|| self.axis_inertia(b) + self.params.arm_armature);
                 }
                 let inertia = self.ctrl.servo_inertia[b];
                 self.set_spring_servo(b, q_t[i], qd_t[i], k * inertia, c * inertia, effort);
@@ -821,7 +809,6 @@ impl PhysicsWorld {
         let saturated = tau.abs() > effort;
         let Some((mb, id)) = self.rapier.multibody_joints.get_mut(h) else { return };
         let Some(link) = mb.link_mut(id) else { return };
-        link.joint.data.motor_axes.remove(JointAxis::AngX.into());
         let a = link.assembly_id();
         if saturated {
             link.joint.set_spring(REVOLUTE_COORD, 0.0, 0.0);
@@ -942,34 +929,6 @@ impl PhysicsWorld {
         let (k, _) = link.joint().spring(REVOLUTE_COORD);
         let m = 1.0 / e[a] - dt * mb.damping()[a] - dt * dt * k;
         (m > 0.0).then_some(m)
-    }
-
-    /// Fills `axis_inertia_buf` with [`Self::axis_inertia`] of every arm joint, from one pass over the bodies'
-    /// world poses.
-    fn update_axis_inertias(&mut self) {
-        let n = self.robot.bodies.len();
-        self.axis_inertia_buf.resize(n, 0.0);
-        self.body_world_buf.clear();
-        for (d, body) in self.robot.bodies.iter().enumerate() {
-            let t = iso_from_rapier(self.rapier.bodies[self.robot_bodies[d]].position());
-            let r = t.rotation.to_rotation_matrix();
-            let i_world = r.matrix() * self.body_inertia[d] * r.matrix().transpose();
-            self.body_world_buf.push((t * Point3::from(body.com), i_world));
-        }
-        for &b in &self.arm_joints {
-            let (Some(p), Some((f1, _))) = (self.robot.bodies[b].parent, self.joint_frames[b]) else {
-                continue;
-            };
-            let w1 = iso_from_rapier(self.rapier.bodies[self.robot_bodies[p]].position()) * f1;
-            let u = w1.rotation * Vector3::x();
-            let o = Point3::from(w1.translation.vector);
-            let mut m = 0.0;
-            for &d in &self.subtree[b] {
-                let (c, i_world) = &self.body_world_buf[d];
-                m += self.robot.bodies[d].mass * u.cross(&(c - o)).norm_squared() + u.dot(&(i_world * u));
-            }
-            self.axis_inertia_buf[b] = m;
-        }
     }
 
     /// Puts each limited joint's limit in the solver only while the joint is near it (see
