@@ -74,6 +74,10 @@ pub struct TrialArgs {
     /// How the multibody arm's servos are solved (default: `PhysicsParams`'s, the implicit joint springs).
     #[arg(long, value_enum)]
     pub arm_servo: Option<ArmServoChoice>,
+    /// Keep the gripper's fingers in the multibody while it is open and idle (`PhysicsParams::finger_sleep`
+    /// off), to compare with the default welded fingers.
+    #[arg(long)]
+    pub no_finger_sleep: bool,
     /// Print the JSON lines instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -110,6 +114,7 @@ pub fn run(args: &TrialArgs) -> anyhow::Result<()> {
     let params = PhysicsParams {
         robot_model: args.robot_model.map_or(defaults.robot_model, Into::into),
         arm_servo: args.arm_servo.map_or(defaults.arm_servo, Into::into),
+        finger_sleep: defaults.finger_sleep && !args.no_finger_sleep,
         ..defaults
     };
     let tasks: &[TaskKind] = match args.task {

@@ -121,6 +121,13 @@ pub struct PhysicsParams {
     /// 2 x damping x speed / stiffness (0.1 mm at the defaults).
     #[serde(default = "finger_sync_stiffness")]
     pub finger_sync_stiffness: f64,
+    /// [`RobotModel::Multibody`] only: weld the two fingers into the hand while the gripper is commanded open,
+    /// they rest at the open stop and nothing touches them (the open servo pins them there, so the reduction
+    /// is exact to solver tolerance), taking their two links and DoFs out of the multibody; they are rebuilt
+    /// at their welded travel on a Close command or a contact on a finger, as rapier wakes a sleeping body.
+    /// A grasp is never welded: a closed or closing gripper keeps its fingers.
+    #[serde(default = "yes")]
+    pub finger_sleep: bool,
 }
 
 fn finger_sync_stiffness() -> f64 {
@@ -188,6 +195,7 @@ impl Default for PhysicsParams {
             robot_model: RobotModel::Multibody,
             arm_servo: ArmServo::ImplicitSpring,
             finger_sync_stiffness: finger_sync_stiffness(),
+            finger_sleep: true,
         }
     }
 }

@@ -100,8 +100,21 @@ pub struct RobotSpec {
 /// mass matrix stays well conditioned.
 const MIN_MASS: f64 = 0.01;
 
-/// Mass, centre of mass and inertia (about the centre, body axes) of one URDF inertial.
-type MassPart = (f64, Vector3<f64>, Matrix3<f64>);
+/// Mass (kg), centre of mass (m) and inertia about that centre (kg·m²), all in one body's frame and axes.
+pub(crate) type MassPart = (f64, Vector3<f64>, Matrix3<f64>);
+
+/// The parts as one rigid body: total mass, its centre and the inertia about that centre (parallel axis
+/// theorem). The parts' total mass must be positive.
+pub(crate) fn combine_mass_parts(parts: &[MassPart]) -> MassPart {
+    let mass: f64 = parts.iter().map(|p| p.0).sum();
+    let com = parts.iter().map(|p| p.1 * p.0).sum::<Vector3<f64>>() / mass;
+    let mut inertia = Matrix3::zeros();
+    for (m, c, i) in parts {
+        let d = c - com;
+        inertia += i + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * *m;
+    }
+    (mass, com, inertia)
+}
 const MIN_INERTIA: f64 = 1e-6;
 
 impl RobotSpec {
@@ -246,12 +259,7 @@ impl RobotSpec {
                 b.inertia = Matrix3::identity() * MIN_INERTIA;
                 continue;
             }
-            let com = parts.iter().map(|p| p.1 * p.0).sum::<Vector3<f64>>() / mass;
-            let mut inertia = Matrix3::zeros();
-            for (m, c, i) in parts {
-                let d = c - com;
-                inertia += i + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * *m;
-            }
+            let (_, com, mut inertia) = combine_mass_parts(parts);
             // Keep every principal moment above the floor (a point-mass link has zero inertia).
             inertia += Matrix3::identity() * MIN_INERTIA;
             b.mass = mass.max(MIN_MASS);

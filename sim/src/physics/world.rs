@@ -26,6 +26,8 @@ use super::params::{
 use super::plan::{ControlPlan, GripperAction};
 use super::robot::{BodyRole, MovingJointKind, RobotSpec};
 
+mod finger_sleep;
+
 /// Everything a world is built from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WorldSpec {
@@ -129,6 +131,9 @@ struct ControllerState {
     /// [`SERVO_GAIN_PERIOD_STEPS`] steps.
     #[serde(default)]
     servo_inertia: Vec<f64>,
+    /// Welded fingers (see [`PhysicsParams::finger_sleep`]).
+    #[serde(default)]
+    finger_sleep: finger_sleep::FingerSleep,
 }
 
 /// A saved world state; [`PhysicsWorld::restore`] brings it back bit for bit.
@@ -582,6 +587,7 @@ impl PhysicsWorld {
                 hold_q,
                 gripper_default,
                 servo_inertia: Vec::new(),
+                finger_sleep: Default::default(),
             },
             time_s: 0.0,
             steps: 0,
@@ -684,6 +690,11 @@ impl PhysicsWorld {
         self.ctrl.plan.as_ref().map_or(self.time_s, |p| p.end_time())
     }
 
+    /// The gripper command at the current time: the plan's last event so far, else the held command.
+    fn gripper_command(&self) -> GripperAction {
+        self.ctrl.plan.as_ref().and_then(|p| p.gripper_at(self.time_s)).unwrap_or(self.ctrl.gripper_default)
+    }
+
     /// Sets the servo targets for the current time.
     fn apply_controls(&mut self) {
         // The controller samples the plan at this tick, whichever servo runs (sampling the spring's targets
@@ -694,15 +705,12 @@ impl PhysicsWorld {
         // Arm targets: held values, overwritten by the plan's joints.
         let mut q_t = self.ctrl.hold_q.clone();
         let mut qd_t = vec![0.0; n_arm];
-        let mut grip = self.ctrl.gripper_default;
+        let grip = self.gripper_command();
         if let Some(plan) = &self.ctrl.plan {
             plan.arm.sample(t, &mut self.q_buf, &mut self.qd_buf);
             for (i, &a) in self.ctrl.plan_to_arm.iter().enumerate() {
                 q_t[a] = self.q_buf[i];
                 qd_t[a] = self.qd_buf[i];
-            }
-            if let Some(g) = plan.gripper_at(t) {
-                grip = g;
             }
         }
         let w = 2.0 * std::f64::consts::PI * self.params.arm_servo_hz;
@@ -728,10 +736,14 @@ impl PhysicsWorld {
                 let due =
                     self.steps.is_multiple_of(SERVO_GAIN_PERIOD_STEPS) || self.ctrl.servo_inertia[b] <= 0.0;
                 if due {
-                    // Before the first step there is no factored matrix yet: the axis inertia instead.
-                    self.ctrl.servo_inertia[b] = self
-                        .effective_inertia(b)
-                        .unwrap_or_else(|| self.axis_inertia(b) + self.params.arm_armature);
+                    // Before the first step there is no factored matrix yet: the axis inertia instead (after
+                    // the fingers are welded or rebuilt, until the next step factors one: the last gains).
+                    let last = self.ctrl.servo_inertia[b];
+                    self.ctrl.servo_inertia[b] = match self.effective_inertia(b) {
+                        Some(m) => m,
+                        None if last > 0.0 => last,
+                        None => self.axis_inertia(b) + self.params.arm_armature,
+                    };
                 }
                 let inertia = self.ctrl.servo_inertia[b];
                 self.set_spring_servo(b, q_t[i], qd_t[i], k * inertia, c * inertia, effort);
@@ -843,6 +855,9 @@ impl PhysicsWorld {
     /// the joint frames on the parent and on the body, as rapier's motors and limits measure it.
     fn joint_state(&self, b: usize) -> Option<(f64, f64)> {
         let kind = self.robot.bodies[b].joint.as_ref()?.kind;
+        if let Some(q) = self.ctrl.finger_sleep.welded_travel(b) {
+            return Some((q, 0.0));
+        }
         match self.robot_joints.get(b).copied().flatten()? {
             JointRef::Multibody(h) => {
                 let (mb, id) = self.rapier.multibody_joints.get(h)?;
@@ -965,12 +980,14 @@ impl PhysicsWorld {
 
     /// Advances one step (dt) under the controller.
     pub fn step(&mut self) {
+        self.wake_fingers_if_needed();
         self.apply_controls();
         self.update_limit_set();
         self.rapier.step();
         self.time_s += self.params.dt;
         self.steps += 1;
         self.record_contacts();
+        self.update_finger_sleep();
     }
 
     /// Steps until `duration_s` more seconds have passed (rounded to whole steps).
@@ -1294,6 +1311,11 @@ impl PhysicsWorld {
     pub fn object_mass(&self, name: &str) -> Result<f64, PhysicsError> {
         let o = self.object(name)?;
         Ok(self.rapier.bodies[o.body].mass())
+    }
+
+    /// Are the gripper's fingers welded into the hand right now (see [`PhysicsParams::finger_sleep`])?
+    pub fn fingers_asleep(&self) -> bool {
+        self.ctrl.finger_sleep.asleep()
     }
 
     /// Is this robot body a finger (role `Finger`)?

@@ -77,6 +77,10 @@ pub struct PhysicsBenchArgs {
     /// How the multibody arm's servos are solved (default: `PhysicsParams`'s, the implicit joint springs).
     #[arg(long, value_enum)]
     pub arm_servo: Option<ArmServoChoice>,
+    /// Keep the gripper's fingers in the multibody while it is open and idle (`PhysicsParams::finger_sleep`
+    /// off), to compare with the default welded fingers.
+    #[arg(long)]
+    pub no_finger_sleep: bool,
     /// Also run the peers' MuJoCo capsule-arm bench (`../shared/peers/bench_mujoco.py`: the anchor
     /// "for scale", 8-13 µs per step on this machine when it was written) alternating with ours, round by
     /// round, and print the ratio: a statement that does not depend on how fast the machine is this minute.
@@ -165,6 +169,7 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
         pgs_iterations: args.pgs_sweeps.unwrap_or(defaults.pgs_iterations),
         robot_model: args.robot_model.map_or(defaults.robot_model, RobotModel::from),
         arm_servo: args.arm_servo.map_or(defaults.arm_servo, ArmServo::from),
+        finger_sleep: defaults.finger_sleep && !args.no_finger_sleep,
         ..defaults
     };
     let mut world = PhysicsWorld::new(&spec, params.clone())?;
