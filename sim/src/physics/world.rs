@@ -196,6 +196,8 @@ pub struct PhysicsWorld {
     servo_torques: bool,
     /// Scratch of [`Self::effective_inertia`] (rapier's vector type).
     unit_buf: rapier3d_f64::math::DVector,
+    /// The finger bodies that may be welded into their hand body (see [`PhysicsParams::finger_sleep`]).
+    sleepable: Option<(Vec<usize>, usize)>,
 }
 
 /// Damping of each multibody joint (N·m·s/rad): rapier's default for angular joints, kept under the servo.
@@ -600,7 +602,9 @@ impl PhysicsWorld {
             qd_buf: Vec::new(),
             servo_torques: false,
             unit_buf: rapier3d_f64::math::DVector::zeros(0),
+            sleepable: None,
         };
+        world.sleepable = world.find_sleepable_fingers();
         world.owner_collider_handles = (0..world.owners.len()).map(|o| world.owner_colliders(o)).collect();
         world.apply_controls();
         world.update_limit_set();

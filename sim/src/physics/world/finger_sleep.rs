@@ -61,7 +61,8 @@ impl FingerSleep {
 impl PhysicsWorld {
     /// The finger bodies that can sleep and their hand body: the gripper's leader and follower, multibody
     /// joints on the same parent with nothing below them. `None` when this world's fingers never sleep.
-    fn sleepable_fingers(&self) -> Option<(Vec<usize>, usize)> {
+    /// Decided once, at construction ([`PhysicsWorld::sleepable`]).
+    pub(super) fn find_sleepable_fingers(&self) -> Option<(Vec<usize>, usize)> {
         if !self.params.finger_sleep || self.params.robot_model != RobotModel::Multibody {
             return None;
         }
@@ -101,7 +102,7 @@ impl PhysicsWorld {
     /// After a step: counts quiet steps and welds the fingers after [`QUIET_STEPS`]; while welded, moves the
     /// (disabled) finger bodies with the hand so link poses and kinematics stay current.
     pub(super) fn update_finger_sleep(&mut self) {
-        let Some((fingers, hand)) = self.sleepable_fingers() else { return };
+        let Some((fingers, hand)) = self.sleepable.clone() else { return };
         let t_world_hand = iso_from_rapier(self.rapier.bodies[self.robot_bodies[hand]].position());
         if self.ctrl.finger_sleep.asleep() {
             for w in &self.ctrl.finger_sleep.welded {
@@ -120,9 +121,17 @@ impl PhysicsWorld {
         }
     }
 
-    /// The hand's mass properties with the given welded fingers on it (body frame).
+    /// The hand's mass properties with the given welded fingers on it (body frame); with none, exactly the
+    /// ones the hand was built with.
     fn hand_mass_properties(&self, hand: usize, welded: &[WeldedFinger]) -> MassProperties {
         let body = &self.robot.bodies[hand];
+        if welded.is_empty() {
+            return MassProperties::with_inertia_matrix(
+                vec_to_rapier(&body.com),
+                body.mass,
+                mat3_to_rapier(&self.body_inertia[hand]),
+            );
+        }
         let mut parts: Vec<MassPart> = vec![(body.mass, body.com, self.body_inertia[hand])];
         for w in welded {
             let f = &self.robot.bodies[w.body];
@@ -183,7 +192,7 @@ impl PhysicsWorld {
     }
 
     fn wake_fingers(&mut self) {
-        let Some((_, hand)) = self.sleepable_fingers() else { return };
+        let Some((_, hand)) = self.sleepable.clone() else { return };
         let welded = std::mem::take(&mut self.ctrl.finger_sleep.welded);
         self.ctrl.finger_sleep.quiet_steps = 0;
         let hand_h = self.robot_bodies[hand];
@@ -282,7 +291,7 @@ mod tests {
         let q = [0.0, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0];
         let spec = system_world(&system, Isometry3::identity(), [0.0, -0.6], &q, vec![]).unwrap();
         let mut w = PhysicsWorld::new(&spec, PhysicsParams::default()).unwrap();
-        let (fingers, hand) = w.sleepable_fingers().expect("the 2F-85's fingers can sleep");
+        let (fingers, hand) = w.sleepable.clone().expect("the 2F-85's fingers can sleep");
         let hand_h = w.robot_bodies[hand];
         let ndofs = |w: &PhysicsWorld| {
             w.rapier.multibody_joints.get(MultibodyJointHandle(hand_h.0)).map(|(mb, _)| mb.ndofs()).unwrap()
