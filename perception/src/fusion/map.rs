@@ -74,6 +74,9 @@ pub struct SurfelMap {
     weights_sigma: f32,
     /// Time the last [`SurfelMap::fuse`] spent updating and creating surfels, milliseconds.
     last_update_ms: f64,
+    /// A count of leading surfels all at or above a confidence threshold, and that threshold (see
+    /// [`SurfelMap::remove_unstable`]).
+    stable_prefix: (usize, f32),
 }
 
 /// Surfels per parallel run of the update.
@@ -393,11 +396,91 @@ impl SurfelMap {
 
     /// Removes surfels still below `confidence_threshold` more than `window` frames after their creation;
     /// returns how many went.
+    ///
+    /// Confidence only grows, so a surfel at or above the threshold stays forever: the leading run of such
+    /// surfels is remembered and not scanned again. Surfels are kept in creation order and old unstable ones
+    /// are gone, so that run reaches the youngest `window` frames' surfels and each call scans about those
+    /// (and anything appended after them) instead of the whole map.
     pub fn remove_unstable(&mut self, frame: u32, confidence_threshold: f32, window: u64) -> usize {
+        if self.stable_prefix.1.to_bits() != confidence_threshold.to_bits() {
+            self.stable_prefix = (0, confidence_threshold);
+        }
         let before = self.surfels.len();
-        self.surfels.retain(|s| {
+        let mut first = self.stable_prefix.0.min(before);
+        while first < before && self.surfels[first].confidence >= confidence_threshold {
+            first += 1;
+        }
+        self.stable_prefix.0 = first;
+        let keep = |s: &Surfel| {
             s.confidence >= confidence_threshold || (frame.saturating_sub(s.init_frame) as u64) <= window
-        });
-        before - self.surfels.len()
+        };
+        let Some(offset) = self.surfels[first..].iter().position(|s| !keep(s)) else { return 0 };
+        let mut kept = first + offset;
+        for i in kept + 1..before {
+            if keep(&self.surfels[i]) {
+                self.surfels[kept] = self.surfels[i];
+                kept += 1;
+            }
+        }
+        self.surfels.truncate(kept);
+        before - kept
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn surfel(init_frame: u32, confidence: f32) -> Surfel {
+        Surfel {
+            position: [0.0; 3],
+            radius: 0.001,
+            normal: [0.0, 0.0, -1.0],
+            confidence,
+            color: [0; 3],
+            label: NO_LABEL,
+            init_frame,
+            last_frame: init_frame,
+            label_weights: [0.0; MAX_LABELS],
+        }
+    }
+
+    /// The remembered stable prefix removes exactly what a scan of the whole map removes, over frames where
+    /// surfels are made, gain confidence and are padded with stable copies, and when the threshold changes.
+    #[test]
+    fn removal_with_the_stable_prefix_matches_a_full_scan() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut map = SurfelMap::new();
+        let mut reference: Vec<Surfel> = Vec::new();
+        let window = 5;
+        for frame in 0..60u32 {
+            let threshold = if frame < 40 { 10.0 } else { 12.0 };
+            // Confidence grows on a random subset (as fusion does), then new surfels arrive.
+            for (s, r) in map.surfels.iter_mut().zip(reference.iter_mut()) {
+                if rng.random_bool(0.3) {
+                    let w: f32 = rng.random_range(0.0..3.0);
+                    s.confidence += w;
+                    r.confidence += w;
+                }
+            }
+            let new: Vec<Surfel> =
+                (0..rng.random_range(0..200)).map(|_| surfel(frame, rng.random_range(0.0..12.0))).collect();
+            map.surfels.extend_from_slice(&new);
+            reference.extend_from_slice(&new);
+            if frame % 17 == 3 {
+                let pad: Vec<Surfel> = (0..50).map(|_| surfel(0, 20.0)).collect();
+                map.extend_from_slice(&pad);
+                reference.extend_from_slice(&pad);
+            }
+            let removed = map.remove_unstable(frame, threshold, window);
+            let before = reference.len();
+            reference.retain(|s| {
+                s.confidence >= threshold || (frame.saturating_sub(s.init_frame) as u64) <= window
+            });
+            assert_eq!(removed, before - reference.len(), "frame {frame}");
+            assert_eq!(map.surfels, reference, "frame {frame}");
+        }
+        assert!(map.stable_prefix.0 > 0, "the prefix never advanced: the test exercises nothing");
     }
 }
