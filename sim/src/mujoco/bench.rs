@@ -72,5 +72,7 @@ pub fn measure(
         bodies,
         // MuJoCo steps every body every step.
         awake_objects: spec.objects.iter().filter(|o| !o.is_static).count(),
+        // MuJoCo keeps every joint.
+        fingers_asleep: false,
     })
 }

@@ -31,6 +31,10 @@ pub struct PhysicsBenchReport {
     pub bodies: usize,
     /// Objects awake at the end (the others rest asleep on the table; see `PhysicsParams::sleeping`).
     pub awake_objects: usize,
+    /// The gripper's fingers were welded into the hand at the end (see `PhysicsParams::finger_sleep`; the
+    /// scene's gripper is open and idle, so they sleep unless that is off).
+    #[serde(default)]
+    pub fingers_asleep: bool,
 }
 
 /// A slow sway of every arm joint (±0.1 rad around the current targets, 4 s period) for `duration_s`.
@@ -89,5 +93,6 @@ pub fn measure(
         contact_pairs: world.contacts_now().len(),
         bodies: world.robot().bodies.len() + world.objects().len(),
         awake_objects: world.awake_objects(),
+        fingers_asleep: world.fingers_asleep(),
     })
 }

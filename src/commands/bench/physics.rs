@@ -198,7 +198,7 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "{}: {:.1} us/step, {:.0} steps/s, {:.1}x real time at {} Hz ({} bodies, {} contact pairs, {} objects awake)",
+        "{}: {:.1} us/step, {:.0} steps/s, {:.1}x real time at {} Hz ({} bodies, {} contact pairs, {} objects awake, fingers {})",
         report.engine,
         report.us_per_step,
         report.steps_per_s,
@@ -206,7 +206,8 @@ pub fn run(args: &PhysicsBenchArgs) -> anyhow::Result<()> {
         (1.0 / report.dt_s).round(),
         report.bodies,
         report.contact_pairs,
-        report.awake_objects
+        report.awake_objects,
+        if report.fingers_asleep { "asleep (gripper open and idle; --no-finger-sleep keeps them)" } else { "awake" }
     );
     if let (Some(m), Some(ratio)) = (&mujoco, ratio) {
         println!(
