@@ -217,6 +217,21 @@ fn add_pair(contacts: &mut Vec<ContactNow>, a: usize, b: usize, pair: &ContactPa
     }
 }
 
+/// The mimic finger's rigid coupling to the leader (multibody links `leader` and `follower`, each one DoF):
+/// `q_follower = coeff * q_leader + offset`.
+fn finger_coupling(leader: usize, follower: usize, coeff: f64, offset: f64) -> MultibodyDofCoupling {
+    MultibodyDofCoupling {
+        link1: leader,
+        dof1: 0,
+        axis1: 0,
+        link2: follower,
+        dof2: 0,
+        axis2: 0,
+        coeff,
+        offset,
+    }
+}
+
 /// Steps between reschedulings of the spring servo's gains (see [`PhysicsWorld::effective_inertia`]).
 const SERVO_GAIN_PERIOD_STEPS: u64 = 8;
 
@@ -478,16 +493,7 @@ impl PhysicsWorld {
                     let m = bodies_spec[f].joint.as_ref().and_then(|j| j.mimic.clone()).unwrap_or(
                         super::robot::MimicSpec { leader: String::new(), multiplier: 1.0, offset: 0.0 },
                     );
-                    mb.add_dof_coupling(MultibodyDofCoupling {
-                        link1: l1,
-                        dof1: 0,
-                        axis1: 0,
-                        link2: l2,
-                        dof2: 0,
-                        axis2: 0,
-                        coeff: m.multiplier,
-                        offset: m.offset,
-                    });
+                    mb.add_dof_coupling(finger_coupling(l1, l2, m.multiplier, m.offset));
                 }
             }
             // A free root (the hand under RobotModel::ImpulseArm) starts where its rigid body is.

@@ -6,12 +6,12 @@
 //! relative to the hand, before the first step with a Close command or after a step with a finger contact.
 
 use nalgebra::{Isometry3, Matrix3, Point3};
-use rapier3d_f64::dynamics::{GenericJoint, MultibodyDofCoupling, RigidBodyHandle};
+use rapier3d_f64::dynamics::{GenericJoint, RigidBodyHandle};
 use rapier3d_f64::geometry::ColliderHandle;
 use rapier3d_f64::parry::mass_properties::MassProperties;
 use serde::{Deserialize, Serialize};
 
-use super::{JointRef, OwnerKind, PhysicsWorld};
+use super::{finger_coupling, JointRef, OwnerKind, PhysicsWorld};
 use crate::physics::convert::{iso_from_rapier, iso_to_rapier, mat3_to_rapier, vec_to_rapier};
 use crate::physics::params::RobotModel;
 use crate::physics::plan::GripperAction;
@@ -102,7 +102,8 @@ impl PhysicsWorld {
     /// After a step: counts quiet steps and welds the fingers after [`QUIET_STEPS`]; while welded, moves the
     /// (disabled) finger bodies with the hand so link poses and kinematics stay current.
     pub(super) fn update_finger_sleep(&mut self) {
-        let Some((fingers, hand)) = self.sleepable.clone() else { return };
+        let Some((fingers, hand)) = self.sleepable.as_ref() else { return };
+        let hand = *hand;
         let t_world_hand = iso_from_rapier(self.rapier.bodies[self.robot_bodies[hand]].position());
         if self.ctrl.finger_sleep.asleep() {
             for w in &self.ctrl.finger_sleep.welded {
@@ -117,6 +118,7 @@ impl PhysicsWorld {
         let s = &mut self.ctrl.finger_sleep;
         s.quiet_steps = if quiet { s.quiet_steps + 1 } else { 0 };
         if s.quiet_steps >= QUIET_STEPS {
+            let fingers = fingers.clone();
             self.weld_fingers(&fingers, hand, &t_world_hand);
         }
     }
@@ -192,7 +194,7 @@ impl PhysicsWorld {
     }
 
     fn wake_fingers(&mut self) {
-        let Some((_, hand)) = self.sleepable.clone() else { return };
+        let Some(hand) = self.sleepable.as_ref().map(|s| s.1) else { return };
         let welded = std::mem::take(&mut self.ctrl.finger_sleep.welded);
         self.ctrl.finger_sleep.quiet_steps = 0;
         let hand_h = self.robot_bodies[hand];
@@ -240,16 +242,7 @@ impl PhysicsWorld {
         }
         mb.apply_displacements(&disp);
         if let (Some((coeff, offset)), [Some(l1), Some(l2)]) = (coupling, links.as_slice()) {
-            mb.add_dof_coupling(MultibodyDofCoupling {
-                link1: *l1,
-                dof1: 0,
-                axis1: 0,
-                link2: *l2,
-                dof2: 0,
-                axis2: 0,
-                coeff,
-                offset,
-            });
+            mb.add_dof_coupling(finger_coupling(*l1, *l2, coeff, offset));
         }
         mb.forward_kinematics(&self.rapier.bodies, false);
         mb.update_rigid_bodies(&mut self.rapier.bodies, false);
