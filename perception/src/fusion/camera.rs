@@ -6,6 +6,9 @@ use robots::CameraModel;
 
 use super::params::PYRAMID_LEVELS;
 
+/// Points per batch of [`FusionCamera::project_lanes`].
+pub const LANES: usize = 8;
+
 /// Pinhole parameters of one pyramid level (pixels of that level; used for image-term Jacobians, where the
 /// lens distortion's own Jacobian, close to identity, is left out).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -112,6 +115,43 @@ impl FusionCamera {
         Some([self.fx * x + self.cx, self.fy * y + self.cy])
     }
 
+    /// [`FusionCamera::project`] of [`LANES`] points at once, given as coordinate arrays (camera frame,
+    /// metres), into level-0 pixel coordinates `u`, `v`: the same arithmetic lane by lane (so the same bits),
+    /// written without branches so that it compiles to vector instructions. `ok[l]` is false where `project`
+    /// gives `None`; `u[l]`, `v[l]` are then unspecified.
+    #[inline(always)]
+    // `!(a <= b)` rather than `a > b`: NaN coordinates pass these tests in `project` too.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    pub fn project_lanes(
+        &self,
+        p: &[[f32; LANES]; 3],
+        u: &mut [f32; LANES],
+        v: &mut [f32; LANES],
+    ) -> [bool; LANES] {
+        let mut ok = [false; LANES];
+        let [k1, k2, p1, p2, k3] = self.k;
+        for l in 0..LANES {
+            let z = p[2][l];
+            let in_front = !(z <= 1e-6);
+            let inv = 1.0 / if in_front { z } else { 1.0 };
+            let (mut x, mut y) = (p[0][l] * inv, p[1][l] * inv);
+            let mut valid = in_front;
+            if self.distorted {
+                let r2 = x * x + y * y;
+                valid &= !(r2 > 2.0);
+                let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+                let dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+                let dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+                x = x * radial + dx;
+                y = y * radial + dy;
+            }
+            u[l] = self.fx * x + self.cx;
+            v[l] = self.fy * y + self.cy;
+            ok[l] = valid;
+        }
+        ok
+    }
+
     /// Level-0 pixel coordinates to level-`level` pixel coordinates (level pixel `i` covers level-0 pixels
     /// `i·s .. i·s + s - 1`, s = 2^level).
     #[inline]
@@ -141,6 +181,45 @@ mod tests {
             assert!((m.x as f32 - px[0]).abs() < 1e-2);
         }
         assert!(cam.project([0.0, 0.0, -1.0]).is_none());
+    }
+
+    #[test]
+    fn lane_projection_gives_the_bits_of_the_scalar_one() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let rig = Kinect1Rig::nominal();
+        let mut pinhole = rig.ir;
+        pinhole.distortion = robots::Distortion::NONE;
+        for cam in [FusionCamera::new(&rig.ir), FusionCamera::new(&pinhole)] {
+            // In view, far off-axis (outside the lens model), behind, on the camera plane, NaN.
+            let mut points: Vec<[f32; 3]> = (0..4000)
+                .map(|_| {
+                    let z = rng.random_range(-0.5f32..4.0);
+                    [rng.random_range(-2.0f32..2.0) * z.abs(), rng.random_range(-2.0f32..2.0) * z.abs(), z]
+                })
+                .collect();
+            points.extend([[0.1, 0.1, 0.0], [0.0, 0.0, 1e-7], [f32::NAN, 0.0, 1.0], [0.0, 0.0, f32::NAN]]);
+            let mut projected = 0;
+            for group in points.chunks(LANES) {
+                let mut p = [[0.0f32; LANES]; 3];
+                for (l, q) in group.iter().enumerate() {
+                    (p[0][l], p[1][l], p[2][l]) = (q[0], q[1], q[2]);
+                }
+                let (mut u, mut v) = ([0.0f32; LANES], [0.0f32; LANES]);
+                let ok = cam.project_lanes(&p, &mut u, &mut v);
+                for (l, q) in group.iter().enumerate() {
+                    match cam.project(*q) {
+                        Some(px) => {
+                            assert!(ok[l], "{q:?}");
+                            assert_eq!((px[0].to_bits(), px[1].to_bits()), (u[l].to_bits(), v[l].to_bits()));
+                            projected += 1;
+                        }
+                        None => assert!(!ok[l], "{q:?}"),
+                    }
+                }
+            }
+            assert!(projected > 1000 && projected + 300 < points.len(), "{projected}");
+        }
     }
 
     #[test]

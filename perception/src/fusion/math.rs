@@ -37,6 +37,20 @@ impl Rigid32 {
         ]
     }
 
+    /// [`Rigid32::apply`] of `N` points given as coordinate arrays, lane by lane (the same bits; vector
+    /// code).
+    #[inline(always)]
+    pub fn apply_lanes<const N: usize>(&self, p: &[[f32; N]; 3]) -> [[f32; N]; 3] {
+        let (r, t) = (&self.r, &self.t);
+        let mut o = [[0.0f32; N]; 3];
+        for (k, ok) in o.iter_mut().enumerate() {
+            for l in 0..N {
+                ok[l] = r[k][0] * p[0][l] + r[k][1] * p[1][l] + r[k][2] * p[2][l] + t[k];
+            }
+        }
+        o
+    }
+
     /// `r * v` (directions).
     #[inline]
     pub fn rotate(&self, v: [f32; 3]) -> [f32; 3] {
@@ -71,4 +85,33 @@ pub fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 #[inline]
 pub fn is_valid_normal(n: [f32; 3]) -> bool {
     n[0] != 0.0 || n[1] != 0.0 || n[2] != 0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+    #[test]
+    fn lane_transform_gives_the_bits_of_the_scalar_one() {
+        let t = Rigid32::from_isometry(&Isometry3::from_parts(
+            Translation3::new(0.3, -1.2, 2.5),
+            UnitQuaternion::from_euler_angles(0.4, -1.1, 2.9),
+        ));
+        let pts: Vec<[f32; 3]> = (0..8)
+            .map(|k| [k as f32 * 0.37 - 1.0, 1.5 - k as f32 * 0.11, 0.01 + k as f32 * k as f32])
+            .collect();
+        let mut p = [[0.0f32; 8]; 3];
+        for (l, q) in pts.iter().enumerate() {
+            (p[0][l], p[1][l], p[2][l]) = (q[0], q[1], q[2]);
+        }
+        let o = t.apply_lanes(&p);
+        for (l, q) in pts.iter().enumerate() {
+            let s = t.apply(*q);
+            assert_eq!(
+                [s[0].to_bits(), s[1].to_bits(), s[2].to_bits()],
+                [o[0][l].to_bits(), o[1][l].to_bits(), o[2][l].to_bits()]
+            );
+        }
+    }
 }

@@ -4,7 +4,7 @@
 use nalgebra::Isometry3;
 use rayon::prelude::*;
 
-use super::camera::FusionCamera;
+use super::camera::{FusionCamera, LANES};
 use super::math::{dot, Rigid32};
 use super::pyramid::MapPyramid;
 use super::surfel::{Surfel, MAX_LABELS};
@@ -172,34 +172,48 @@ impl Prediction {
             buf.attrs.iter_mut().for_each(Vec::clear);
             let lo = (c * chunk_len).min(surfels.len());
             let hi = (lo + chunk_len).min(surfels.len());
-            for (k, s) in surfels[lo..hi].iter().enumerate() {
-                let p = t_cw.apply(s.position);
-                if p[2] < min_depth_m {
-                    continue;
+            for (g, group) in surfels[lo..hi].chunks(LANES).enumerate() {
+                // The group's transform and projection lane by lane (vector code), the rest per surfel.
+                let mut pw = [[0.0f32; LANES]; 3];
+                for (l, s) in group.iter().enumerate() {
+                    (pw[0][l], pw[1][l], pw[2][l]) = (s.position[0], s.position[1], s.position[2]);
                 }
-                let nc = t_cw.rotate(s.normal);
-                if dot(nc, p) > 0.0 {
-                    continue; // seen from behind
-                }
-                let Some(px) = camera.project(p) else { continue };
-                if !(px[0] > -1.0 && px[1] > -1.0 && px[0] < w as f32 && px[1] < h as f32) {
-                    continue;
-                }
-                let splat = Splat { px, z: p[2] };
-                let attr = SplatAttr {
-                    vertex: p,
-                    normal: nc,
-                    radius: s.radius,
-                    intensity: surfel_intensity(s, intensity),
-                    index: (lo + k) as u32,
-                };
-                // The footprint's rows are floor(py) and the one below (floor as in the footprint).
-                let v0 = (px[1] + 1.0) as i64 - 1;
-                let first = v0.max(0) as usize / BAND_ROWS;
-                let last = (v0 + 1).min(h as i64 - 1) as usize / BAND_ROWS;
-                for b in first..=last {
-                    buf.splats[b].push(splat);
-                    buf.attrs[b].push(attr);
+                let pl = t_cw.apply_lanes(&pw);
+                let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
+                let projected = camera.project_lanes(&pl, &mut pu, &mut pv);
+                for (l, s) in group.iter().enumerate() {
+                    let k = g * LANES + l;
+                    let p = [pl[0][l], pl[1][l], pl[2][l]];
+                    if p[2] < min_depth_m {
+                        continue;
+                    }
+                    let nc = t_cw.rotate(s.normal);
+                    if dot(nc, p) > 0.0 {
+                        continue; // seen from behind
+                    }
+                    if !projected[l] {
+                        continue;
+                    }
+                    let px = [pu[l], pv[l]];
+                    if !(px[0] > -1.0 && px[1] > -1.0 && px[0] < w as f32 && px[1] < h as f32) {
+                        continue;
+                    }
+                    let splat = Splat { px, z: p[2] };
+                    let attr = SplatAttr {
+                        vertex: p,
+                        normal: nc,
+                        radius: s.radius,
+                        intensity: surfel_intensity(s, intensity),
+                        index: (lo + k) as u32,
+                    };
+                    // The footprint's rows are floor(py) and the one below (floor as in the footprint).
+                    let v0 = (px[1] + 1.0) as i64 - 1;
+                    let first = v0.max(0) as usize / BAND_ROWS;
+                    let last = (v0 + 1).min(h as i64 - 1) as usize / BAND_ROWS;
+                    for b in first..=last {
+                        buf.splats[b].push(splat);
+                        buf.attrs[b].push(attr);
+                    }
                 }
             }
         });

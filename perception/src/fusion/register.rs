@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use nalgebra::Isometry3;
 use rayon::prelude::*;
 
-use super::camera::FusionCamera;
+use super::camera::{FusionCamera, LANES};
 use super::math::Rigid32;
 use super::surfel::NO_LABEL;
 
@@ -57,25 +57,35 @@ impl ColorRegistration {
         let w = depth_camera.width();
         self.target.par_chunks_mut(w).zip(self.zc.par_chunks_mut(w)).enumerate().for_each(
             |(v, (row, zrow))| {
-                for (u, (out, zo)) in row.iter_mut().zip(zrow.iter_mut()).enumerate() {
-                    let i = v * w + u;
-                    let z = depth_m[i];
-                    *out = u32::MAX;
-                    if z <= 0.0 {
-                        continue;
+                for (g, (rg, zg)) in row.chunks_mut(LANES).zip(zrow.chunks_mut(LANES)).enumerate() {
+                    // The group's back-projection, move and projection lane by lane (vector code).
+                    let i0 = v * w + g * LANES;
+                    let mut pd = [[0.0f32; LANES]; 3];
+                    for (l, (&z, i)) in depth_m[i0..i0 + rg.len()].iter().zip(i0..).enumerate() {
+                        let r = depth_camera.ray(i);
+                        (pd[0][l], pd[1][l], pd[2][l]) = (r[0] * z, r[1] * z, z);
                     }
-                    let r = depth_camera.ray(i);
-                    let p = t.apply([r[0] * z, r[1] * z, z]);
-                    let Some(px) = cam.project(p) else { continue };
-                    let Some(j) = crate::fusion::tracking::nearest_pixel(px, cw, ch) else { continue };
-                    // Positive f32 order as their bit patterns; a plain load first skips the locked update
-                    // when a nearer point is already there.
-                    let zb = p[2].to_bits();
-                    if zb < zbuf[j].load(Ordering::Relaxed) {
-                        zbuf[j].fetch_min(zb, Ordering::Relaxed);
+                    let pc = t.apply_lanes(&pd);
+                    let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
+                    let projected = cam.project_lanes(&pc, &mut pu, &mut pv);
+                    for (l, (out, zo)) in rg.iter_mut().zip(zg.iter_mut()).enumerate() {
+                        let z = depth_m[i0 + l];
+                        *out = u32::MAX;
+                        if z <= 0.0 || !projected[l] {
+                            continue;
+                        }
+                        let p = [pc[0][l], pc[1][l], pc[2][l]];
+                        let px = [pu[l], pv[l]];
+                        let Some(j) = crate::fusion::tracking::nearest_pixel(px, cw, ch) else { continue };
+                        // Positive f32 order as their bit patterns; a plain load first skips the locked update
+                        // when a nearer point is already there.
+                        let zb = p[2].to_bits();
+                        if zb < zbuf[j].load(Ordering::Relaxed) {
+                            zbuf[j].fetch_min(zb, Ordering::Relaxed);
+                        }
+                        *out = j as u32;
+                        *zo = p[2];
                     }
-                    *out = j as u32;
-                    *zo = p[2];
                 }
             },
         );

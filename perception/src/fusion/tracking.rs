@@ -16,7 +16,7 @@ use nalgebra::{Isometry3, Matrix6, Translation3, UnitQuaternion, Vector3, Vector
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::camera::FusionCamera;
+use super::camera::{FusionCamera, LANES};
 use super::math::{cross, dot, is_valid_normal, sub, Rigid32};
 use super::params::{FusionParams, TrackingMode, PYRAMID_LEVELS};
 use super::pyramid::{LevelMaps, MapPyramid};
@@ -47,20 +47,115 @@ impl Default for RowNormal {
     }
 }
 
-impl RowNormal {
+/// Terms a [`BlockedNormal`] collects before it adds them to its sums.
+const BLOCK: usize = 64;
+/// Independent partial sums per normal-equation entry: the adds of consecutive terms go to different lanes,
+/// so the compiler turns them into vector instructions (it may not reorder a single float sum itself).
+const SUM_LANES: usize = 8;
+
+/// The normal equations of one term over a chunk of points, accumulated in blocks: each term's Jacobian,
+/// residual and weight are stored component by component (one array per component), and a full block is
+/// added to the sums entry by entry over [`SUM_LANES`] lanes, instead of a scalar rank-one update per term.
+/// The sums (lanes in order, then blocks in order) depend only on the terms, not on the threads.
+#[derive(Clone, Debug)]
+struct BlockedNormal {
+    j: [[f32; BLOCK]; 6],
+    r: [f32; BLOCK],
+    w: [f32; BLOCK],
+    len: usize,
+    a: [[f32; SUM_LANES]; 21],
+    b: [[f32; SUM_LANES]; 6],
+    sse: [f32; SUM_LANES],
+    n: u32,
+}
+
+impl Default for BlockedNormal {
+    fn default() -> Self {
+        Self {
+            j: [[0.0; BLOCK]; 6],
+            r: [0.0; BLOCK],
+            w: [0.0; BLOCK],
+            len: 0,
+            a: [[0.0; SUM_LANES]; 21],
+            b: [[0.0; SUM_LANES]; 6],
+            sse: [0.0; SUM_LANES],
+            n: 0,
+        }
+    }
+}
+
+/// `acc[l] += x[l]·y[l]` over the lanes of consecutive [`SUM_LANES`]-wide groups of `x` and `y`.
+#[inline(always)]
+fn lane_dot(acc: &mut [f32; SUM_LANES], x: &[f32], y: &[f32]) {
+    for (xs, ys) in x.chunks_exact(SUM_LANES).zip(y.chunks_exact(SUM_LANES)) {
+        for l in 0..SUM_LANES {
+            acc[l] += xs[l] * ys[l];
+        }
+    }
+}
+
+impl BlockedNormal {
+    /// Adds the term `w·(j·δ + r)²`.
     #[inline(always)]
     fn add(&mut self, j: [f32; 6], r: f32, w: f32) {
+        let k = self.len;
+        for (c, x) in self.j.iter_mut().zip(j) {
+            c[k] = x;
+        }
+        self.r[k] = r;
+        self.w[k] = w;
+        self.len += 1;
+        if self.len == BLOCK {
+            self.flush();
+        }
+    }
+
+    /// Adds the stored terms to the sums (the tail up to a whole lane group padded with zero terms).
+    fn flush(&mut self) {
+        let n = self.len.div_ceil(SUM_LANES) * SUM_LANES;
+        for c in self.j.iter_mut() {
+            c[self.len..n].fill(0.0);
+        }
+        self.r[self.len..n].fill(0.0);
+        self.w[self.len..n].fill(0.0);
+        // wj[a] = w·j[a], as the scalar update's `w · j[a]`.
+        let mut wj = [[0.0f32; BLOCK]; 6];
+        for (o, c) in wj.iter_mut().zip(&self.j) {
+            for ((x, &jc), &w) in o[..n].iter_mut().zip(&c[..n]).zip(&self.w[..n]) {
+                *x = w * jc;
+            }
+        }
         let mut k = 0;
-        for a in 0..6 {
-            let wa = w * j[a];
-            for jb in &j[a..] {
-                self.a[k] += wa * jb;
+        for (a, wa) in wj.iter().enumerate() {
+            for jb in &self.j[a..] {
+                lane_dot(&mut self.a[k], &wa[..n], &jb[..n]);
                 k += 1;
             }
-            self.b[a] += wa * r;
+            lane_dot(&mut self.b[a], &wa[..n], &self.r[..n]);
         }
-        self.sse += w * r * r;
-        self.n += 1;
+        let mut wr = [0.0f32; BLOCK];
+        for ((x, &w), &r) in wr[..n].iter_mut().zip(&self.w[..n]).zip(&self.r[..n]) {
+            *x = w * r;
+        }
+        lane_dot(&mut self.sse, &wr[..n], &self.r[..n]);
+        self.n += self.len as u32;
+        self.len = 0;
+    }
+
+    /// The sums, lanes added in order.
+    fn finish(mut self) -> RowNormal {
+        if self.len > 0 {
+            self.flush();
+        }
+        let sum = |x: &[f32; SUM_LANES]| x.iter().fold(0.0f32, |s, &v| s + v);
+        let mut out = RowNormal { n: self.n, sse: sum(&self.sse), ..RowNormal::default() };
+        for (o, x) in out.a.iter_mut().zip(&self.a) {
+            *o = sum(x);
+        }
+        for (o, x) in out.b.iter_mut().zip(&self.b) {
+            *o = sum(x);
+        }
+        out
     }
 }
 
@@ -210,42 +305,58 @@ fn accumulate(
     points
         .par_chunks(POINTS_PER_CHUNK)
         .map(|chunk| {
-            let (mut icp, mut img) = (RowNormal::default(), RowNormal::default());
-            for lp in chunk {
-                let p = t.apply(lp.v);
-                let Some(px0) = camera.project(p) else { continue };
-                let px = FusionCamera::to_level(px0, level);
-                let Some(j) = nearest_pixel(px, model.width, model.height) else { continue };
-                let q = model.vertex[j];
-                let nq = model.normal[j];
-                if q[2] <= 0.0 || !is_valid_normal(nq) {
-                    continue;
+            let (mut icp, mut img) = (BlockedNormal::default(), BlockedNormal::default());
+            for group in chunk.chunks(LANES) {
+                // Transform and projection of the group lane by lane (vector code); the association, with
+                // its scattered reads, per point.
+                let mut p = [[0.0f32; LANES]; 3];
+                for (l, lp) in group.iter().enumerate() {
+                    (p[0][l], p[1][l], p[2][l]) = (lp.v[0], lp.v[1], lp.v[2]);
                 }
-                let d = sub(p, q);
-                if dot(d, d) > max_d2 || dot(t.rotate(lp.n), nq) < cos_max {
-                    continue;
+                let p = t.apply_lanes(&p);
+                let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
+                let projected = camera.project_lanes(&p, &mut pu, &mut pv);
+                for (l, lp) in group.iter().enumerate() {
+                    if !projected[l] {
+                        continue;
+                    }
+                    let p = [p[0][l], p[1][l], p[2][l]];
+                    let px = FusionCamera::to_level([pu[l], pv[l]], level);
+                    let Some(j) = nearest_pixel(px, model.width, model.height) else { continue };
+                    let q = model.vertex[j];
+                    let nq = model.normal[j];
+                    if q[2] <= 0.0 || !is_valid_normal(nq) {
+                        continue;
+                    }
+                    let d = sub(p, q);
+                    if dot(d, d) > max_d2 || dot(t.rotate(lp.n), nq) < cos_max {
+                        continue;
+                    }
+                    let r = dot(nq, d);
+                    let c = cross(p, nq);
+                    let wr = if r.abs() <= icp_huber { 1.0 } else { icp_huber / r.abs() };
+                    icp.add([c[0], c[1], c[2], nq[0], nq[1], nq[2]], r, wr);
+                    if !use_image || !lp.a.is_finite() {
+                        continue;
+                    }
+                    let Some((a_model, g)) = bilinear(model, px[0], px[1]) else { continue };
+                    if g[0] == 0.0 && g[1] == 0.0 {
+                        // Flat intensity: no information about motion, only noise in the residual.
+                        continue;
+                    }
+                    let iz = 1.0 / p[2];
+                    let gw = [
+                        g[0] * lfx * iz,
+                        g[1] * lfy * iz,
+                        -(g[0] * lfx * p[0] + g[1] * lfy * p[1]) * iz * iz,
+                    ];
+                    let ri = a_model - lp.a;
+                    let wt = if ri.abs() <= huber { 1.0 } else { huber / ri.abs() };
+                    let c = cross(p, gw);
+                    img.add([c[0], c[1], c[2], gw[0], gw[1], gw[2]], ri, wt);
                 }
-                let r = dot(nq, d);
-                let c = cross(p, nq);
-                let wr = if r.abs() <= icp_huber { 1.0 } else { icp_huber / r.abs() };
-                icp.add([c[0], c[1], c[2], nq[0], nq[1], nq[2]], r, wr);
-                if !use_image || !lp.a.is_finite() {
-                    continue;
-                }
-                let Some((a_model, g)) = bilinear(model, px[0], px[1]) else { continue };
-                if g[0] == 0.0 && g[1] == 0.0 {
-                    // Flat intensity: no information about motion, only noise in the residual.
-                    continue;
-                }
-                let iz = 1.0 / p[2];
-                let gw =
-                    [g[0] * lfx * iz, g[1] * lfy * iz, -(g[0] * lfx * p[0] + g[1] * lfy * p[1]) * iz * iz];
-                let ri = a_model - lp.a;
-                let wt = if ri.abs() <= huber { 1.0 } else { huber / ri.abs() };
-                let c = cross(p, gw);
-                img.add([c[0], c[1], c[2], gw[0], gw[1], gw[2]], ri, wt);
             }
-            (icp, img)
+            (icp.finish(), img.finish())
         })
         .collect_into_vec(sums);
     // Summed in chunk order, so the result does not depend on how rayon split the work.
@@ -344,4 +455,41 @@ pub fn track_with(
         }
     }
     (t, stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The blocked sums agree with a plain f64 rank-one accumulation, for term counts around the block and
+    /// lane sizes.
+    #[test]
+    fn blocked_normal_equations_match_a_rank_one_accumulation() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        for count in [0usize, 1, 7, 8, 9, 63, 64, 65, 200, 1024] {
+            let mut blocked = BlockedNormal::default();
+            let (mut a, mut b, mut sse) = ([0.0f64; 21], [0.0f64; 6], 0.0f64);
+            for _ in 0..count {
+                let j: [f32; 6] = std::array::from_fn(|_| rng.random_range(-1.0f32..1.0));
+                let (r, w) = (rng.random_range(-0.1f32..0.1), rng.random_range(0.1f32..1.0));
+                blocked.add(j, r, w);
+                let mut k = 0;
+                for p in 0..6 {
+                    for q in p..6 {
+                        a[k] += (w * j[p]) as f64 * j[q] as f64;
+                        k += 1;
+                    }
+                    b[p] += (w * j[p]) as f64 * r as f64;
+                }
+                sse += (w * r) as f64 * r as f64;
+            }
+            let got = blocked.finish();
+            assert_eq!(got.n as usize, count);
+            let close = |x: f32, y: f64| (x as f64 - y).abs() <= 1e-5 * (1.0 + y.abs());
+            assert!(got.a.iter().zip(&a).all(|(&x, &y)| close(x, y)), "{count}: {:?} vs {a:?}", got.a);
+            assert!(got.b.iter().zip(&b).all(|(&x, &y)| close(x, y)), "{count}");
+            assert!(close(got.sse, sse), "{count}");
+        }
+    }
 }
