@@ -169,10 +169,7 @@ impl BilateralFilter {
                 spatial_2d.push(wx * wy);
             }
         }
-        #[cfg(target_arch = "x86_64")]
-        let avx2 = std::is_x86_feature_detected!("avx2");
-        #[cfg(not(target_arch = "x86_64"))]
-        let avx2 = false;
+        let avx2 = super::simd::has_avx2();
         Self { radius, spatial, spatial_2d, range_k: 1.0 / (2.0 * sigma_m * sigma_m), exact, avx2 }
     }
 

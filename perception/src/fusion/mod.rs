@@ -27,6 +27,7 @@ pub mod pipeline;
 pub mod predict;
 pub mod pyramid;
 pub mod register;
+pub mod simd;
 pub mod surfel;
 pub mod synthetic;
 pub mod tracking;

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use super::camera::{FusionCamera, LANES};
 use super::math::{dot, Rigid32};
 use super::pyramid::MapPyramid;
+use super::simd::avx2_multiversion;
 use super::surfel::{Surfel, MAX_LABELS};
 
 /// Index-map entry of a pixel no surfel covers.
@@ -113,12 +114,137 @@ pub struct Prediction {
 }
 
 /// The intensity a surfel shows in the predicted view.
-#[inline]
+#[inline(always)]
 fn surfel_intensity(s: &Surfel, intensity: PredictedIntensity) -> f32 {
     match intensity {
         PredictedIntensity::None => f32::NAN,
         PredictedIntensity::Label(scale) => label_intensity(s.label, scale),
         PredictedIntensity::Grey => grey(s.color),
+    }
+}
+
+avx2_multiversion! {
+    /// Projects the chunk of `chunk_len` surfels from `start` into `buf`'s band lists (see
+    /// [`Prediction::render`]).
+    fn project_chunk(
+        camera: &FusionCamera,
+        surfels: &[Surfel],
+        start: usize,
+        chunk_len: usize,
+        t_cw: &Rigid32,
+        min_depth_m: f32,
+        intensity: PredictedIntensity,
+        buf: &mut ChunkSplats,
+    ) {
+        let (w, h) = (camera.width(), camera.height());
+        let lo = start.min(surfels.len());
+        let hi = (lo + chunk_len).min(surfels.len());
+        for (g, group) in surfels[lo..hi].chunks(LANES).enumerate() {
+            // The group's transform and projection lane by lane (vector code), the rest per surfel.
+            let mut pw = [[0.0f32; LANES]; 3];
+            for (l, s) in group.iter().enumerate() {
+                (pw[0][l], pw[1][l], pw[2][l]) = (s.position[0], s.position[1], s.position[2]);
+            }
+            let pl = t_cw.apply_lanes(&pw);
+            let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
+            let projected = camera.project_lanes(&pl, &mut pu, &mut pv);
+            for (l, s) in group.iter().enumerate() {
+                let k = g * LANES + l;
+                let p = [pl[0][l], pl[1][l], pl[2][l]];
+                if p[2] < min_depth_m {
+                    continue;
+                }
+                let nc = t_cw.rotate(s.normal);
+                if dot(nc, p) > 0.0 {
+                    continue; // seen from behind
+                }
+                if !projected[l] {
+                    continue;
+                }
+                let px = [pu[l], pv[l]];
+                if !(px[0] > -1.0 && px[1] > -1.0 && px[0] < w as f32 && px[1] < h as f32) {
+                    continue;
+                }
+                let splat = Splat { px, z: p[2] };
+                let attr = SplatAttr {
+                    vertex: p,
+                    normal: nc,
+                    radius: s.radius,
+                    intensity: surfel_intensity(s, intensity),
+                    index: (lo + k) as u32,
+                };
+                // The footprint's rows are floor(py) and the one below (floor as in the footprint).
+                let v0 = (px[1] + 1.0) as i64 - 1;
+                let first = v0.max(0) as usize / BAND_ROWS;
+                let last = (v0 + 1).min(h as i64 - 1) as usize / BAND_ROWS;
+                for b in first..=last {
+                    buf.splats[b].push(splat);
+                    buf.attrs[b].push(attr);
+                }
+            }
+        }
+    }
+}
+
+avx2_multiversion! {
+    /// Both z-passes of band `b` over the chunks' lists, and the band's rows of the maps (see
+    /// [`Prediction::render`]).
+    fn splat_band(
+        chunks: &[ChunkSplats],
+        b: usize,
+        w: usize,
+        h: usize,
+        zmin: &mut [u32],
+        key: &mut [u64],
+        vertex: &mut [[f32; 3]],
+        normal: &mut [[f32; 3]],
+        inten: &mut [f32],
+        index: &mut [u32],
+        radius: &mut [f32],
+    ) {
+        let (r0, r1) = (b * BAND_ROWS, (b * BAND_ROWS + BAND_ROWS).min(h));
+        zmin.fill(u32::MAX);
+        for c in chunks {
+            for s in &c.splats[b] {
+                let zb = s.z.to_bits();
+                for_footprint_in_rows(s.px, w, r0, r1, |j, _| zmin[j] = zmin[j].min(zb));
+            }
+        }
+        // Each pixel's depth limit of pass 2: within 1 cm or 2 % of the nearest depth (NaN, so no
+        // surfel passes, where nothing landed).
+        for z in zmin.iter_mut() {
+            let near = f32::from_bits(*z);
+            *z = (near + (0.01f32).max(0.02 * near)).to_bits();
+        }
+        // Pass 2 writes a pixel's maps whenever its key improves, so they end up holding the minimum
+        // key's surfel without a gather over the surfels afterwards.
+        key.fill(u64::MAX);
+        vertex.fill([0.0; 3]);
+        normal.fill([0.0; 3]);
+        inten.fill(f32::NAN);
+        index.fill(NO_SURFEL);
+        radius.fill(0.0);
+        for (ci, c) in chunks.iter().enumerate() {
+            for (k, (s, a)) in c.splats[b].iter().zip(&c.attrs[b]).enumerate() {
+                // Rank in the band: chunk, then position in the chunk's list, i.e. surfel order.
+                let rank = ((ci as u64) << 24) | k as u64;
+                let z = s.z;
+                for_footprint_in_rows(s.px, w, r0, r1, |j, d2| {
+                    if z <= f32::from_bits(zmin[j]) {
+                        // d2 < 2 (pixel units), so d2·1e6 fits a u32 (a cheaper conversion than u64).
+                        let kj = (((d2 * 1e6) as u32 as u64) << 32) | rank;
+                        if kj < key[j] {
+                            key[j] = kj;
+                            vertex[j] = a.vertex;
+                            normal[j] = a.normal;
+                            inten[j] = a.intensity;
+                            index[j] = a.index;
+                            radius[j] = a.radius;
+                        }
+                    }
+                });
+            }
+        }
     }
 }
 
@@ -170,52 +296,7 @@ impl Prediction {
             buf.attrs.resize_with(bands, Vec::new);
             buf.splats.iter_mut().for_each(Vec::clear);
             buf.attrs.iter_mut().for_each(Vec::clear);
-            let lo = (c * chunk_len).min(surfels.len());
-            let hi = (lo + chunk_len).min(surfels.len());
-            for (g, group) in surfels[lo..hi].chunks(LANES).enumerate() {
-                // The group's transform and projection lane by lane (vector code), the rest per surfel.
-                let mut pw = [[0.0f32; LANES]; 3];
-                for (l, s) in group.iter().enumerate() {
-                    (pw[0][l], pw[1][l], pw[2][l]) = (s.position[0], s.position[1], s.position[2]);
-                }
-                let pl = t_cw.apply_lanes(&pw);
-                let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
-                let projected = camera.project_lanes(&pl, &mut pu, &mut pv);
-                for (l, s) in group.iter().enumerate() {
-                    let k = g * LANES + l;
-                    let p = [pl[0][l], pl[1][l], pl[2][l]];
-                    if p[2] < min_depth_m {
-                        continue;
-                    }
-                    let nc = t_cw.rotate(s.normal);
-                    if dot(nc, p) > 0.0 {
-                        continue; // seen from behind
-                    }
-                    if !projected[l] {
-                        continue;
-                    }
-                    let px = [pu[l], pv[l]];
-                    if !(px[0] > -1.0 && px[1] > -1.0 && px[0] < w as f32 && px[1] < h as f32) {
-                        continue;
-                    }
-                    let splat = Splat { px, z: p[2] };
-                    let attr = SplatAttr {
-                        vertex: p,
-                        normal: nc,
-                        radius: s.radius,
-                        intensity: surfel_intensity(s, intensity),
-                        index: (lo + k) as u32,
-                    };
-                    // The footprint's rows are floor(py) and the one below (floor as in the footprint).
-                    let v0 = (px[1] + 1.0) as i64 - 1;
-                    let first = v0.max(0) as usize / BAND_ROWS;
-                    let last = (v0 + 1).min(h as i64 - 1) as usize / BAND_ROWS;
-                    for b in first..=last {
-                        buf.splats[b].push(splat);
-                        buf.attrs[b].push(attr);
-                    }
-                }
-            }
+            project_chunk(camera, surfels, c * chunk_len, chunk_len, &t_cw, min_depth_m, intensity, buf);
         });
         let chunks = &self.chunks;
         let rows = BAND_ROWS * w;
@@ -230,49 +311,7 @@ impl Prediction {
             .zip(self.radius.par_chunks_mut(rows))
             .enumerate()
             .for_each(|(b, ((((((zmin, key), vertex), normal), inten), index), radius))| {
-                let (r0, r1) = (b * BAND_ROWS, (b * BAND_ROWS + BAND_ROWS).min(h));
-                zmin.fill(u32::MAX);
-                for c in chunks {
-                    for s in &c.splats[b] {
-                        let zb = s.z.to_bits();
-                        for_footprint_in_rows(s.px, w, r0, r1, |j, _| zmin[j] = zmin[j].min(zb));
-                    }
-                }
-                // Each pixel's depth limit of pass 2: within 1 cm or 2 % of the nearest depth (NaN, so no
-                // surfel passes, where nothing landed).
-                for z in zmin.iter_mut() {
-                    let near = f32::from_bits(*z);
-                    *z = (near + (0.01f32).max(0.02 * near)).to_bits();
-                }
-                // Pass 2 writes a pixel's maps whenever its key improves, so they end up holding the minimum
-                // key's surfel without a gather over the surfels afterwards.
-                key.fill(u64::MAX);
-                vertex.fill([0.0; 3]);
-                normal.fill([0.0; 3]);
-                inten.fill(f32::NAN);
-                index.fill(NO_SURFEL);
-                radius.fill(0.0);
-                for (ci, c) in chunks.iter().enumerate() {
-                    for (k, (s, a)) in c.splats[b].iter().zip(&c.attrs[b]).enumerate() {
-                        // Rank in the band: chunk, then position in the chunk's list, i.e. surfel order.
-                        let rank = ((ci as u64) << 24) | k as u64;
-                        let z = s.z;
-                        for_footprint_in_rows(s.px, w, r0, r1, |j, d2| {
-                            if z <= f32::from_bits(zmin[j]) {
-                                // d2 < 2 (pixel units), so d2·1e6 fits a u32 (a cheaper conversion than u64).
-                                let kj = (((d2 * 1e6) as u32 as u64) << 32) | rank;
-                                if kj < key[j] {
-                                    key[j] = kj;
-                                    vertex[j] = a.vertex;
-                                    normal[j] = a.normal;
-                                    inten[j] = a.intensity;
-                                    index[j] = a.index;
-                                    radius[j] = a.radius;
-                                }
-                            }
-                        });
-                    }
-                }
+                splat_band(chunks, b, w, h, zmin, key, vertex, normal, inten, index, radius)
             });
         let t_pyr = std::time::Instant::now();
         self.maps.build_from_level0(intensity != PredictedIntensity::None, true);

@@ -7,6 +7,7 @@
 use rayon::prelude::*;
 
 use super::camera::FusionCamera;
+use super::simd::avx2_multiversion;
 
 /// Largest step between neighbouring vertices that still gives a normal, metres (a depth edge otherwise).
 const NORMAL_MAX_STEP_M: f32 = 0.05;
@@ -106,7 +107,11 @@ impl MapPyramid {
     /// [`MapPyramid::compute_level0_normals`].
     pub fn compute_level0_normals_from_depth(&mut self, camera: &FusionCamera, depth_m: &[f32]) {
         let l0 = &mut self.levels[0];
-        normals_by(|i| vertex_from_depth(camera, depth_m, i), l0.width, l0.height, &mut l0.normal);
+        let (w, h) = (l0.width, l0.height);
+        l0.normal
+            .par_chunks_mut(w)
+            .enumerate()
+            .for_each(|(v, row)| normals_row_of_depth(camera, depth_m, v, w, h, row));
     }
 
     /// As [`MapPyramid::build`] but keeping level 0's normals as they are (the predicted view sets them).
@@ -149,52 +154,76 @@ fn norm2(a: [f32; 3]) -> f32 {
 
 /// Normals by central differences: n = (V(u+1) - V(u-1)) x (V(v+1) - V(v-1)), turned to face the camera.
 pub fn compute_normals(vertex: &[[f32; 3]], width: usize, height: usize, normal: &mut [[f32; 3]]) {
-    normals_by(|i| vertex[i], width, height, normal);
+    normal
+        .par_chunks_mut(width)
+        .enumerate()
+        .for_each(|(v, row)| normals_row_of_vertices(vertex, v, width, height, row));
 }
 
-/// [`compute_normals`] with the vertex of pixel `i` given by `vertex(i)`.
+/// Largest squared central-difference step that still gives a normal, metres².
+const NORMAL_MAX2: f32 = (2.0 * NORMAL_MAX_STEP_M) * (2.0 * NORMAL_MAX_STEP_M);
+
+avx2_multiversion! {
+    /// Row `v` of [`compute_normals`].
+    fn normals_row_of_vertices(vertex: &[[f32; 3]], v: usize, width: usize, height: usize, row: &mut [[f32; 3]]) {
+        normals_row(&|i| vertex[i], v, width, height, row)
+    }
+}
+
+avx2_multiversion! {
+    /// Row `v` of [`MapPyramid::compute_level0_normals_from_depth`].
+    fn normals_row_of_depth(
+        camera: &FusionCamera,
+        depth_m: &[f32],
+        v: usize,
+        width: usize,
+        height: usize,
+        row: &mut [[f32; 3]],
+    ) {
+        normals_row(&|i| vertex_from_depth(camera, depth_m, i), v, width, height, row)
+    }
+}
+
+/// Normals of row `v` by central differences, the vertex of pixel `i` given by `vertex(i)`.
 #[inline(always)]
-fn normals_by(
-    vertex: impl Fn(usize) -> [f32; 3] + Sync,
+fn normals_row(
+    vertex: &impl Fn(usize) -> [f32; 3],
+    v: usize,
     width: usize,
     height: usize,
-    normal: &mut [[f32; 3]],
+    row: &mut [[f32; 3]],
 ) {
-    let max2 = (2.0 * NORMAL_MAX_STEP_M) * (2.0 * NORMAL_MAX_STEP_M);
-    normal.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
-        for (u, n) in row.iter_mut().enumerate() {
-            *n = [0.0; 3];
-            if u == 0 || v == 0 || u + 1 >= width || v + 1 >= height {
-                continue;
-            }
-            let i = v * width + u;
-            let p = vertex(i);
-            if p[2] <= 0.0 {
-                continue;
-            }
-            let (l, r, t, b) = (vertex(i - 1), vertex(i + 1), vertex(i - width), vertex(i + width));
-            if l[2] <= 0.0 || r[2] <= 0.0 || t[2] <= 0.0 || b[2] <= 0.0 {
-                continue;
-            }
-            let dx = sub(r, l);
-            let dy = sub(b, t);
-            if norm2(dx) > max2 || norm2(dy) > max2 {
-                continue;
-            }
-            let c =
-                [dx[1] * dy[2] - dx[2] * dy[1], dx[2] * dy[0] - dx[0] * dy[2], dx[0] * dy[1] - dx[1] * dy[0]];
-            let len = norm2(c).sqrt();
-            if len <= 1e-12 {
-                continue;
-            }
-            let s = if c[0] * p[0] + c[1] * p[1] + c[2] * p[2] > 0.0 { -1.0 / len } else { 1.0 / len };
-            *n = [c[0] * s, c[1] * s, c[2] * s];
+    let max2 = NORMAL_MAX2;
+    for (u, n) in row.iter_mut().enumerate() {
+        *n = [0.0; 3];
+        if u == 0 || v == 0 || u + 1 >= width || v + 1 >= height {
+            continue;
         }
-    });
+        let i = v * width + u;
+        let p = vertex(i);
+        if p[2] <= 0.0 {
+            continue;
+        }
+        let (l, r, t, b) = (vertex(i - 1), vertex(i + 1), vertex(i - width), vertex(i + width));
+        if l[2] <= 0.0 || r[2] <= 0.0 || t[2] <= 0.0 || b[2] <= 0.0 {
+            continue;
+        }
+        let dx = sub(r, l);
+        let dy = sub(b, t);
+        if norm2(dx) > max2 || norm2(dy) > max2 {
+            continue;
+        }
+        let c = [dx[1] * dy[2] - dx[2] * dy[1], dx[2] * dy[0] - dx[0] * dy[2], dx[0] * dy[1] - dx[1] * dy[0]];
+        let len = norm2(c).sqrt();
+        if len <= 1e-12 {
+            continue;
+        }
+        let s = if c[0] * p[0] + c[1] * p[1] + c[2] * p[2] > 0.0 { -1.0 / len } else { 1.0 / len };
+        *n = [c[0] * s, c[1] * s, c[2] * s];
+    }
 }
 
 fn downsample(fine: &LevelMaps, coarse: &mut LevelMaps, with_intensity: bool) {
-    let fw = fine.width;
     let cw = coarse.width;
     let LevelMaps { vertex, normal, intensity, .. } = coarse;
     vertex
@@ -202,54 +231,67 @@ fn downsample(fine: &LevelMaps, coarse: &mut LevelMaps, with_intensity: bool) {
         .zip(normal.par_chunks_mut(cw))
         .zip(intensity.par_chunks_mut(cw))
         .enumerate()
-        .for_each(|(v, ((vrow, nrow), irow))| {
-            for u in 0..cw {
-                let idx = [
-                    (2 * v) * fw + 2 * u,
-                    (2 * v) * fw + 2 * u + 1,
-                    (2 * v + 1) * fw + 2 * u,
-                    (2 * v + 1) * fw + 2 * u + 1,
-                ];
-                let reference = idx.iter().map(|&i| fine.vertex[i][2]).find(|&z| z > 0.0);
-                let (mut sv, mut sn, mut count, mut ncount) = ([0.0f32; 3], [0.0f32; 3], 0.0f32, 0);
-                let (mut si, mut icount) = (0.0f32, 0.0f32);
-                if let Some(z0) = reference {
-                    for &i in &idx {
-                        let p = fine.vertex[i];
-                        if p[2] <= 0.0 || (p[2] - z0).abs() > DOWNSAMPLE_MAX_DZ_M {
-                            continue;
-                        }
+        .for_each(|(v, ((vrow, nrow), irow))| downsample_row(fine, v, vrow, nrow, irow, with_intensity));
+}
+
+avx2_multiversion! {
+    /// Row `v` of the coarse level of [`downsample`].
+    fn downsample_row(
+        fine: &LevelMaps,
+        v: usize,
+        vrow: &mut [[f32; 3]],
+        nrow: &mut [[f32; 3]],
+        irow: &mut [f32],
+        with_intensity: bool,
+    ) {
+        let (fw, cw) = (fine.width, vrow.len());
+        for u in 0..cw {
+            let idx = [
+                (2 * v) * fw + 2 * u,
+                (2 * v) * fw + 2 * u + 1,
+                (2 * v + 1) * fw + 2 * u,
+                (2 * v + 1) * fw + 2 * u + 1,
+            ];
+            let reference = idx.iter().map(|&i| fine.vertex[i][2]).find(|&z| z > 0.0);
+            let (mut sv, mut sn, mut count, mut ncount) = ([0.0f32; 3], [0.0f32; 3], 0.0f32, 0);
+            let (mut si, mut icount) = (0.0f32, 0.0f32);
+            if let Some(z0) = reference {
+                for &i in &idx {
+                    let p = fine.vertex[i];
+                    if p[2] <= 0.0 || (p[2] - z0).abs() > DOWNSAMPLE_MAX_DZ_M {
+                        continue;
+                    }
+                    for k in 0..3 {
+                        sv[k] += p[k];
+                    }
+                    count += 1.0;
+                    let n = fine.normal[i];
+                    if n[2] != 0.0 || n[0] != 0.0 || n[1] != 0.0 {
                         for k in 0..3 {
-                            sv[k] += p[k];
+                            sn[k] += n[k];
                         }
-                        count += 1.0;
-                        let n = fine.normal[i];
-                        if n[2] != 0.0 || n[0] != 0.0 || n[1] != 0.0 {
-                            for k in 0..3 {
-                                sn[k] += n[k];
-                            }
-                            ncount += 1;
-                        }
-                        if with_intensity {
-                            let a = fine.intensity[i];
-                            if a.is_finite() {
-                                si += a;
-                                icount += 1.0;
-                            }
+                        ncount += 1;
+                    }
+                    if with_intensity {
+                        let a = fine.intensity[i];
+                        if a.is_finite() {
+                            si += a;
+                            icount += 1.0;
                         }
                     }
                 }
-                if count > 0.0 {
-                    vrow[u] = [sv[0] / count, sv[1] / count, sv[2] / count];
-                } else {
-                    vrow[u] = [0.0; 3];
-                }
-                let len = norm2(sn).sqrt();
-                nrow[u] =
-                    if ncount > 0 && len > 1e-6 { [sn[0] / len, sn[1] / len, sn[2] / len] } else { [0.0; 3] };
-                irow[u] = if icount > 0.0 { si / icount } else { f32::NAN };
             }
-        });
+            if count > 0.0 {
+                vrow[u] = [sv[0] / count, sv[1] / count, sv[2] / count];
+            } else {
+                vrow[u] = [0.0; 3];
+            }
+            let len = norm2(sn).sqrt();
+            nrow[u] =
+                if ncount > 0 && len > 1e-6 { [sn[0] / len, sn[1] / len, sn[2] / len] } else { [0.0; 3] };
+            irow[u] = if icount > 0.0 { si / icount } else { f32::NAN };
+        }
+    }
 }
 
 /// Masked value and weight of an intensity: `(x, 1)` when finite, `(0, 0)` when invalid (NaN).

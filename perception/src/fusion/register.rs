@@ -9,6 +9,7 @@ use rayon::prelude::*;
 
 use super::camera::{FusionCamera, LANES};
 use super::math::Rigid32;
+use super::simd::avx2_multiversion;
 use super::surfel::NO_LABEL;
 
 /// Depth slack of the visibility test, metres: a depth pixel counts as seen by the colour camera when it is
@@ -24,6 +25,53 @@ pub struct ColorRegistration {
     target: Vec<u32>,
     /// Depth of each mapped depth pixel in the colour camera, metres.
     zc: Vec<f32>,
+}
+
+avx2_multiversion! {
+    /// Depth row `v` of [`ColorRegistration::map_pixels`]: each pixel's colour pixel (or none) into `row`, its
+    /// depth in the colour camera into `zrow`, the nearest depth per colour pixel into `zbuf`.
+    fn map_row(
+        depth_camera: &FusionCamera,
+        depth_m: &[f32],
+        cam: &FusionCamera,
+        t: &Rigid32,
+        zbuf: &[AtomicU32],
+        v: usize,
+        row: &mut [u32],
+        zrow: &mut [f32],
+    ) {
+        let (w, cw, ch) = (depth_camera.width(), cam.width(), cam.height());
+            for (g, (rg, zg)) in row.chunks_mut(LANES).zip(zrow.chunks_mut(LANES)).enumerate() {
+                // The group's back-projection, move and projection lane by lane (vector code).
+                let i0 = v * w + g * LANES;
+                let mut pd = [[0.0f32; LANES]; 3];
+                for (l, (&z, i)) in depth_m[i0..i0 + rg.len()].iter().zip(i0..).enumerate() {
+                    let r = depth_camera.ray(i);
+                    (pd[0][l], pd[1][l], pd[2][l]) = (r[0] * z, r[1] * z, z);
+                }
+                let pc = t.apply_lanes(&pd);
+                let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
+                let projected = cam.project_lanes(&pc, &mut pu, &mut pv);
+                for (l, (out, zo)) in rg.iter_mut().zip(zg.iter_mut()).enumerate() {
+                    let z = depth_m[i0 + l];
+                    *out = u32::MAX;
+                    if z <= 0.0 || !projected[l] {
+                        continue;
+                    }
+                    let p = [pc[0][l], pc[1][l], pc[2][l]];
+                    let px = [pu[l], pv[l]];
+                    let Some(j) = crate::fusion::tracking::nearest_pixel(px, cw, ch) else { continue };
+                    // Positive f32 order as their bit patterns; a plain load first skips the locked update
+                    // when a nearer point is already there.
+                    let zb = p[2].to_bits();
+                    if zb < zbuf[j].load(Ordering::Relaxed) {
+                        zbuf[j].fetch_min(zb, Ordering::Relaxed);
+                    }
+                    *out = j as u32;
+                    *zo = p[2];
+                }
+            }
+    }
 }
 
 impl ColorRegistration {
@@ -51,44 +99,14 @@ impl ColorRegistration {
 
     /// Finds, for every depth pixel with depth (metres, 0 invalid), the colour pixel that sees it, or none.
     pub fn map_pixels(&mut self, depth_camera: &FusionCamera, depth_m: &[f32]) {
-        let (cw, ch) = (self.color_camera.width(), self.color_camera.height());
         self.zbuf.par_iter().for_each(|z| z.store(u32::MAX, Ordering::Relaxed));
         let (zbuf, cam, t) = (&self.zbuf, &self.color_camera, &self.t_color_depth);
         let w = depth_camera.width();
-        self.target.par_chunks_mut(w).zip(self.zc.par_chunks_mut(w)).enumerate().for_each(
-            |(v, (row, zrow))| {
-                for (g, (rg, zg)) in row.chunks_mut(LANES).zip(zrow.chunks_mut(LANES)).enumerate() {
-                    // The group's back-projection, move and projection lane by lane (vector code).
-                    let i0 = v * w + g * LANES;
-                    let mut pd = [[0.0f32; LANES]; 3];
-                    for (l, (&z, i)) in depth_m[i0..i0 + rg.len()].iter().zip(i0..).enumerate() {
-                        let r = depth_camera.ray(i);
-                        (pd[0][l], pd[1][l], pd[2][l]) = (r[0] * z, r[1] * z, z);
-                    }
-                    let pc = t.apply_lanes(&pd);
-                    let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
-                    let projected = cam.project_lanes(&pc, &mut pu, &mut pv);
-                    for (l, (out, zo)) in rg.iter_mut().zip(zg.iter_mut()).enumerate() {
-                        let z = depth_m[i0 + l];
-                        *out = u32::MAX;
-                        if z <= 0.0 || !projected[l] {
-                            continue;
-                        }
-                        let p = [pc[0][l], pc[1][l], pc[2][l]];
-                        let px = [pu[l], pv[l]];
-                        let Some(j) = crate::fusion::tracking::nearest_pixel(px, cw, ch) else { continue };
-                        // Positive f32 order as their bit patterns; a plain load first skips the locked update
-                        // when a nearer point is already there.
-                        let zb = p[2].to_bits();
-                        if zb < zbuf[j].load(Ordering::Relaxed) {
-                            zbuf[j].fetch_min(zb, Ordering::Relaxed);
-                        }
-                        *out = j as u32;
-                        *zo = p[2];
-                    }
-                }
-            },
-        );
+        self.target
+            .par_chunks_mut(w)
+            .zip(self.zc.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(v, (row, zrow))| map_row(depth_camera, depth_m, cam, t, zbuf, v, row, zrow));
         let zbuf = &self.zbuf;
         self.target.par_iter_mut().zip(self.zc.par_iter()).with_min_len(4096).for_each(|(out, &zc)| {
             if *out == u32::MAX {

@@ -20,6 +20,7 @@ use super::camera::{FusionCamera, LANES};
 use super::math::{cross, dot, is_valid_normal, sub, Rigid32};
 use super::params::{FusionParams, TrackingMode, PYRAMID_LEVELS};
 use super::pyramid::{LevelMaps, MapPyramid};
+use super::simd::avx2_multiversion;
 
 /// Normal equations of one term: the upper triangle of JᵀWJ (21), JᵀWr (6), the residual sum of squares and
 /// the count.
@@ -111,6 +112,7 @@ impl BlockedNormal {
     }
 
     /// Adds the stored terms to the sums (the tail up to a whole lane group padded with zero terms).
+    #[inline(always)]
     fn flush(&mut self) {
         let n = self.len.div_ceil(SUM_LANES) * SUM_LANES;
         for c in self.j.iter_mut() {
@@ -143,6 +145,7 @@ impl BlockedNormal {
     }
 
     /// The sums, lanes added in order.
+    #[inline(always)]
     fn finish(mut self) -> RowNormal {
         if self.len > 0 {
             self.flush();
@@ -213,7 +216,7 @@ pub struct TrackingStats {
     pub converged: bool,
 }
 
-#[inline]
+#[inline(always)]
 fn bilinear(level: &LevelMaps, x: f32, y: f32) -> Option<(f32, [f32; 2])> {
     if x < 0.0 || y < 0.0 {
         return None;
@@ -280,6 +283,84 @@ fn gather_points(live: &LevelMaps, stride: usize, out: &mut Vec<LivePoint>) {
     }
 }
 
+/// What [`accumulate_chunk`] needs besides the points and the model.
+#[derive(Clone, Copy, Debug)]
+struct AccumConsts {
+    level: usize,
+    max_d2: f32,
+    cos_max: f32,
+    lfx: f32,
+    lfy: f32,
+    huber: f32,
+    icp_huber: f32,
+    use_image: bool,
+}
+
+avx2_multiversion! {
+    /// The ICP and image terms of one chunk of live points against the model level.
+    fn accumulate_chunk(
+        camera: &FusionCamera,
+        chunk: &[LivePoint],
+        model: &LevelMaps,
+        t: &Rigid32,
+        k: &AccumConsts,
+    ) -> (RowNormal, RowNormal) {
+        let AccumConsts { level, max_d2, cos_max, lfx, lfy, huber, icp_huber, use_image } = *k;
+        let (mut icp, mut img) = (BlockedNormal::default(), BlockedNormal::default());
+        for group in chunk.chunks(LANES) {
+            // Transform and projection of the group lane by lane (vector code); the association, with
+            // its scattered reads, per point.
+            let mut p = [[0.0f32; LANES]; 3];
+            for (l, lp) in group.iter().enumerate() {
+                (p[0][l], p[1][l], p[2][l]) = (lp.v[0], lp.v[1], lp.v[2]);
+            }
+            let p = t.apply_lanes(&p);
+            let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
+            let projected = camera.project_lanes(&p, &mut pu, &mut pv);
+            for (l, lp) in group.iter().enumerate() {
+                if !projected[l] {
+                    continue;
+                }
+                let p = [p[0][l], p[1][l], p[2][l]];
+                let px = FusionCamera::to_level([pu[l], pv[l]], level);
+                let Some(j) = nearest_pixel(px, model.width, model.height) else { continue };
+                let q = model.vertex[j];
+                let nq = model.normal[j];
+                if q[2] <= 0.0 || !is_valid_normal(nq) {
+                    continue;
+                }
+                let d = sub(p, q);
+                if dot(d, d) > max_d2 || dot(t.rotate(lp.n), nq) < cos_max {
+                    continue;
+                }
+                let r = dot(nq, d);
+                let c = cross(p, nq);
+                let wr = if r.abs() <= icp_huber { 1.0 } else { icp_huber / r.abs() };
+                icp.add([c[0], c[1], c[2], nq[0], nq[1], nq[2]], r, wr);
+                if !use_image || !lp.a.is_finite() {
+                    continue;
+                }
+                let Some((a_model, g)) = bilinear(model, px[0], px[1]) else { continue };
+                if g[0] == 0.0 && g[1] == 0.0 {
+                    // Flat intensity: no information about motion, only noise in the residual.
+                    continue;
+                }
+                let iz = 1.0 / p[2];
+                let gw = [
+                    g[0] * lfx * iz,
+                    g[1] * lfy * iz,
+                    -(g[0] * lfx * p[0] + g[1] * lfy * p[1]) * iz * iz,
+                ];
+                let ri = a_model - lp.a;
+                let wt = if ri.abs() <= huber { 1.0 } else { huber / ri.abs() };
+                let c = cross(p, gw);
+                img.add([c[0], c[1], c[2], gw[0], gw[1], gw[2]], ri, wt);
+            }
+        }
+        (icp.finish(), img.finish())
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn accumulate(
     camera: &FusionCamera,
@@ -302,62 +383,10 @@ fn accumulate(
     // Robust weights only at full resolution: at the coarse levels the misalignment itself is larger than
     // the threshold and Huber weights would slow convergence down.
     let icp_huber = if level == 0 { params.icp_huber_m } else { f32::INFINITY };
+    let k = AccumConsts { level, max_d2, cos_max, lfx, lfy, huber, icp_huber, use_image };
     points
         .par_chunks(POINTS_PER_CHUNK)
-        .map(|chunk| {
-            let (mut icp, mut img) = (BlockedNormal::default(), BlockedNormal::default());
-            for group in chunk.chunks(LANES) {
-                // Transform and projection of the group lane by lane (vector code); the association, with
-                // its scattered reads, per point.
-                let mut p = [[0.0f32; LANES]; 3];
-                for (l, lp) in group.iter().enumerate() {
-                    (p[0][l], p[1][l], p[2][l]) = (lp.v[0], lp.v[1], lp.v[2]);
-                }
-                let p = t.apply_lanes(&p);
-                let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
-                let projected = camera.project_lanes(&p, &mut pu, &mut pv);
-                for (l, lp) in group.iter().enumerate() {
-                    if !projected[l] {
-                        continue;
-                    }
-                    let p = [p[0][l], p[1][l], p[2][l]];
-                    let px = FusionCamera::to_level([pu[l], pv[l]], level);
-                    let Some(j) = nearest_pixel(px, model.width, model.height) else { continue };
-                    let q = model.vertex[j];
-                    let nq = model.normal[j];
-                    if q[2] <= 0.0 || !is_valid_normal(nq) {
-                        continue;
-                    }
-                    let d = sub(p, q);
-                    if dot(d, d) > max_d2 || dot(t.rotate(lp.n), nq) < cos_max {
-                        continue;
-                    }
-                    let r = dot(nq, d);
-                    let c = cross(p, nq);
-                    let wr = if r.abs() <= icp_huber { 1.0 } else { icp_huber / r.abs() };
-                    icp.add([c[0], c[1], c[2], nq[0], nq[1], nq[2]], r, wr);
-                    if !use_image || !lp.a.is_finite() {
-                        continue;
-                    }
-                    let Some((a_model, g)) = bilinear(model, px[0], px[1]) else { continue };
-                    if g[0] == 0.0 && g[1] == 0.0 {
-                        // Flat intensity: no information about motion, only noise in the residual.
-                        continue;
-                    }
-                    let iz = 1.0 / p[2];
-                    let gw = [
-                        g[0] * lfx * iz,
-                        g[1] * lfy * iz,
-                        -(g[0] * lfx * p[0] + g[1] * lfy * p[1]) * iz * iz,
-                    ];
-                    let ri = a_model - lp.a;
-                    let wt = if ri.abs() <= huber { 1.0 } else { huber / ri.abs() };
-                    let c = cross(p, gw);
-                    img.add([c[0], c[1], c[2], gw[0], gw[1], gw[2]], ri, wt);
-                }
-            }
-            (icp.finish(), img.finish())
-        })
+        .map(|chunk| accumulate_chunk(camera, chunk, model, t, &k))
         .collect_into_vec(sums);
     // Summed in chunk order, so the result does not depend on how rayon split the work.
     sums.iter()
