@@ -165,7 +165,13 @@ const NORMAL_MAX2: f32 = (2.0 * NORMAL_MAX_STEP_M) * (2.0 * NORMAL_MAX_STEP_M);
 
 avx2_multiversion! {
     /// Row `v` of [`compute_normals`].
-    fn normals_row_of_vertices(vertex: &[[f32; 3]], v: usize, width: usize, height: usize, row: &mut [[f32; 3]]) {
+    fn normals_row_of_vertices(
+        vertex: &[[f32; 3]],
+        v: usize,
+        width: usize,
+        height: usize,
+        row: &mut [[f32; 3]],
+    ) {
         normals_row(&|i| vertex[i], v, width, height, row)
     }
 }
@@ -312,41 +318,63 @@ fn smooth_intensity(level: &mut LevelMaps) {
     let (w, h) = (level.width, level.height);
     let LevelMaps { intensity, scratch, scratch_w, .. } = level;
     // Rows: masked weighted sums of the three horizontal neighbours (outside the image: no weight).
-    scratch.par_chunks_mut(w).zip(scratch_w.par_chunks_mut(w)).enumerate().for_each(|(v, (sa, sw))| {
-        let row = &intensity[v * w..(v + 1) * w];
-        // (2·centre + left) + right, the order of the per-pixel sums; the ends lack one neighbour.
-        let edge = |u: usize, n: Option<usize>| {
-            let (x, k) = masked(row[u]);
-            let (nx, nk) = n.map_or((0.0, 0.0), |n| masked(row[n]));
-            (2.0 * x + nx, 2.0 * k + nk)
-        };
-        if w == 1 {
-            let (x, k) = masked(row[0]);
-            (sa[0], sw[0]) = (2.0 * x, 2.0 * k);
-            return;
-        }
-        (sa[0], sw[0]) = edge(0, Some(1));
-        (sa[w - 1], sw[w - 1]) = edge(w - 1, Some(w - 2));
-        let n = w - 2;
-        let (l, c, r) = (&row[..n], &row[1..w - 1], &row[2..]);
-        let (oa, ow) = (&mut sa[1..w - 1], &mut sw[1..w - 1]);
-        for u in 0..n {
-            let ((xl, kl), (xc, kc), (xr, kr)) = (masked(l[u]), masked(c[u]), masked(r[u]));
-            oa[u] = 2.0 * xc + xl + xr;
-            ow[u] = 2.0 * kc + kl + kr;
-        }
-    });
+    scratch
+        .par_chunks_mut(w)
+        .zip(scratch_w.par_chunks_mut(w))
+        .enumerate()
+        .for_each(|(v, (sa, sw))| smooth_row_pass(&intensity[v * w..(v + 1) * w], sa, sw));
     let (sa, sw) = (&*scratch, &*scratch_w);
     intensity.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
         let at = |q: usize| (&sa[q * w..(q + 1) * w], &sw[q * w..(q + 1) * w]);
         let (c, up, down) = (at(v), (v > 0).then(|| at(v - 1)), (v + 1 < h).then(|| at(v + 1)));
+        smooth_column_pass(row, c, up, down)
+    });
+}
+
+avx2_multiversion! {
+    /// The row pass of [`smooth_intensity`] for one row: masked weighted sums of the three horizontal
+    /// neighbours into `sa`, their weights into `sw` (outside the image: no weight).
+    fn smooth_row_pass(row: &[f32], sa: &mut [f32], sw: &mut [f32]) {
+        let w = row.len();
+            // (2·centre + left) + right, the order of the per-pixel sums; the ends lack one neighbour.
+            let edge = |u: usize, n: Option<usize>| {
+                let (x, k) = masked(row[u]);
+                let (nx, nk) = n.map_or((0.0, 0.0), |n| masked(row[n]));
+                (2.0 * x + nx, 2.0 * k + nk)
+            };
+            if w == 1 {
+                let (x, k) = masked(row[0]);
+                (sa[0], sw[0]) = (2.0 * x, 2.0 * k);
+                return;
+            }
+            (sa[0], sw[0]) = edge(0, Some(1));
+            (sa[w - 1], sw[w - 1]) = edge(w - 1, Some(w - 2));
+            let n = w - 2;
+            let (l, c, r) = (&row[..n], &row[1..w - 1], &row[2..]);
+            let (oa, ow) = (&mut sa[1..w - 1], &mut sw[1..w - 1]);
+            for u in 0..n {
+                let ((xl, kl), (xc, kc), (xr, kr)) = (masked(l[u]), masked(c[u]), masked(r[u]));
+                oa[u] = 2.0 * xc + xl + xr;
+                ow[u] = 2.0 * kc + kl + kr;
+            }
+    }
+}
+
+avx2_multiversion! {
+    /// [`column_pass`] for a row with or without rows above and below.
+    fn smooth_column_pass(
+        row: &mut [f32],
+        c: (&[f32], &[f32]),
+        up: Option<(&[f32], &[f32])>,
+        down: Option<(&[f32], &[f32])>,
+    ) {
         match (up, down) {
             (Some(up), Some(down)) => column_pass::<true, true>(row, c, up, down),
             (Some(up), None) => column_pass::<true, false>(row, c, up, c),
             (None, Some(down)) => column_pass::<false, true>(row, c, c, down),
             (None, None) => column_pass::<false, false>(row, c, c, c),
         }
-    });
+    }
 }
 
 /// The column pass of [`smooth_intensity`] for one row: `(2·centre + up + down)` of the row sums, divided
@@ -381,23 +409,30 @@ fn compute_gradients(level: &mut LevelMaps) {
     let (w, h) = (level.width, level.height);
     let LevelMaps { intensity, gradient, .. } = level;
     let src = &*intensity;
-    gradient.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
-        if v == 0 || v + 1 >= h || w < 3 {
-            row.fill([f32::NAN; 2]);
-            return;
-        }
-        (row[0], row[w - 1]) = ([f32::NAN; 2], [f32::NAN; 2]);
-        let (t, c, b) = (&src[(v - 1) * w..v * w], &src[v * w..(v + 1) * w], &src[(v + 1) * w..(v + 2) * w]);
-        let n = w - 2;
-        // Pixel u + 1 of the row: left c[u], right c[u + 2], up t[u + 1], down b[u + 1].
-        let (l, r, up, down, out) = (&c[..n], &c[2..], &t[1..w - 1], &b[1..w - 1], &mut row[1..w - 1]);
-        for u in 0..n {
-            // Non-short-circuit tests and a select: branch-free, so the loop vectorises.
-            let ok = l[u].is_finite() & r[u].is_finite() & up[u].is_finite() & down[u].is_finite();
-            let g = [0.5 * (r[u] - l[u]), 0.5 * (down[u] - up[u])];
-            out[u] = if ok { g } else { [f32::NAN; 2] };
-        }
-    });
+    gradient.par_chunks_mut(w).enumerate().for_each(|(v, row)| gradient_row(src, v, h, row));
+}
+
+avx2_multiversion! {
+    /// Row `v` of [`compute_gradients`] (`src`: the level's intensities, `h` rows of `row.len()`).
+    fn gradient_row(src: &[f32], v: usize, h: usize, row: &mut [[f32; 2]]) {
+        let w = row.len();
+            if v == 0 || v + 1 >= h || w < 3 {
+                row.fill([f32::NAN; 2]);
+                return;
+            }
+            (row[0], row[w - 1]) = ([f32::NAN; 2], [f32::NAN; 2]);
+            let (t, c, b) =
+                (&src[(v - 1) * w..v * w], &src[v * w..(v + 1) * w], &src[(v + 1) * w..(v + 2) * w]);
+            let n = w - 2;
+            // Pixel u + 1 of the row: left c[u], right c[u + 2], up t[u + 1], down b[u + 1].
+            let (l, r, up, down, out) = (&c[..n], &c[2..], &t[1..w - 1], &b[1..w - 1], &mut row[1..w - 1]);
+            for u in 0..n {
+                // Non-short-circuit tests and a select: branch-free, so the loop vectorises.
+                let ok = l[u].is_finite() & r[u].is_finite() & up[u].is_finite() & down[u].is_finite();
+                let g = [0.5 * (r[u] - l[u]), 0.5 * (down[u] - up[u])];
+                out[u] = if ok { g } else { [f32::NAN; 2] };
+            }
+    }
 }
 
 /// Per-pixel flags of [`mark_informative_blocks`]: bit 0 when the intensity and gradient are valid, bit 1
@@ -420,21 +455,35 @@ fn mark_informative_blocks(level: &mut LevelMaps) {
     let (a, g) = (&*intensity, &*gradient);
     informative_block.par_chunks_mut(w).enumerate().for_each_init(
         || (vec![0u8; w], vec![0u8; w]),
-        |(top, bottom), (v, row)| {
-            row.fill(0);
-            if v + 1 >= h || w < 2 {
-                return;
-            }
-            pixel_flags(&a[v * w..(v + 1) * w], &g[v * w..(v + 1) * w], top);
-            pixel_flags(&a[(v + 1) * w..(v + 2) * w], &g[(v + 1) * w..(v + 2) * w], bottom);
-            let n = w - 1;
-            let (t0, t1, b0, b1) = (&top[..n], &top[1..], &bottom[..n], &bottom[1..]);
-            for (u, m) in row[..n].iter_mut().enumerate() {
-                let (all, any) = (t0[u] & t1[u] & b0[u] & b1[u], t0[u] | t1[u] | b0[u] | b1[u]);
-                *m = all & (any >> 1) & 1;
-            }
-        },
+        |(top, bottom), (v, row)| informative_row(a, g, v, h, top, bottom, row),
     );
+}
+
+avx2_multiversion! {
+    /// Row `v` of [`mark_informative_blocks`] (`top`, `bottom`: scratch rows of flags).
+    fn informative_row(
+        a: &[f32],
+        g: &[[f32; 2]],
+        v: usize,
+        h: usize,
+        top: &mut [u8],
+        bottom: &mut [u8],
+        row: &mut [u8],
+    ) {
+        let w = row.len();
+        row.fill(0);
+        if v + 1 >= h || w < 2 {
+            return;
+        }
+        pixel_flags(&a[v * w..(v + 1) * w], &g[v * w..(v + 1) * w], top);
+        pixel_flags(&a[(v + 1) * w..(v + 2) * w], &g[(v + 1) * w..(v + 2) * w], bottom);
+        let n = w - 1;
+        let (t0, t1, b0, b1) = (&top[..n], &top[1..], &bottom[..n], &bottom[1..]);
+        for (u, m) in row[..n].iter_mut().enumerate() {
+            let (all, any) = (t0[u] & t1[u] & b0[u] & b1[u], t0[u] | t1[u] | b0[u] | b1[u]);
+            *m = all & (any >> 1) & 1;
+        }
+    }
 }
 
 #[cfg(test)]

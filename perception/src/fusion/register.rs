@@ -28,8 +28,8 @@ pub struct ColorRegistration {
 }
 
 avx2_multiversion! {
-    /// Depth row `v` of [`ColorRegistration::map_pixels`]: each pixel's colour pixel (or none) into `row`, its
-    /// depth in the colour camera into `zrow`, the nearest depth per colour pixel into `zbuf`.
+    /// Depth row `v` of [`ColorRegistration::map_pixels`]: each pixel's colour pixel (or none) into
+    /// `row`, its depth in the colour camera into `zrow`, the nearest depth per colour pixel into `zbuf`.
     fn map_row(
         depth_camera: &FusionCamera,
         depth_m: &[f32],

@@ -31,7 +31,9 @@ pub(crate) fn has_avx2() -> bool {
 /// CPU has it. The body and what it calls should be `#[inline(always)]` down to the loops, so they are
 /// compiled inside the AVX2 function (a call to an ordinary function runs the baseline build).
 macro_rules! avx2_multiversion {
-    ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
+    (
+        $(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block
+    ) => {
         $(#[$meta])*
         #[allow(clippy::too_many_arguments)]
         $vis fn $name($($arg: $ty),*) $(-> $ret)? {
