@@ -10,7 +10,6 @@ use super::camera::{FusionCamera, LANES};
 use super::math::{dot, is_valid_normal, sub, Rigid32};
 use super::params::FusionParams;
 use super::predict::NO_SURFEL;
-use super::simd::avx2_multiversion;
 use super::surfel::{Surfel, MAX_LABELS, NO_LABEL};
 
 /// Smallest |n_z| of a measurement that is fused (about 78 degrees from the viewing axis): grazing pixels
@@ -129,108 +128,106 @@ struct AssocRow<'a> {
     depth_noise_k: f32,
 }
 
-avx2_multiversion! {
-    /// Association of image row `v` (see [`SurfelMap::fuse`]): each pixel's measurement into `mrow`, its
-    /// status into `row`, claims on the surfels it matches; returns the number matched.
-    fn associate_row(x: &AssocRow, v: usize, row: &mut [u8], mrow: &mut [Measurement]) -> usize {
-        let AssocRow { camera, m, pm, claims, weights, cur, rel, cos_max, radius_k, have_pred, .. } = *x;
-        let (w, h) = (camera.width(), camera.height());
-            let mut matched = 0;
-            for (g, (rg, mg)) in row.chunks_mut(LANES).zip(mrow.chunks_mut(LANES)).enumerate() {
-                // The group's back-projection, move into the predicted view and projection lane by lane
-                // (vector code); the tests, with their scattered reads, per pixel.
-                let i0 = v * w + g * LANES;
-                let mut pc = [[0.0f32; LANES]; 3];
-                for (l, (&z, i)) in m.depth_m[i0..i0 + rg.len()].iter().zip(i0..).enumerate() {
-                    let r = camera.ray(i);
-                    (pc[0][l], pc[1][l], pc[2][l]) = (r[0] * z, r[1] * z, z);
-                }
-                let pp = rel.apply_lanes(&pc);
-                let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
-                let projected = camera.project_lanes(&pp, &mut pu, &mut pv);
-                for (l, (st, out)) in rg.iter_mut().zip(mg.iter_mut()).enumerate() {
-                    let i = i0 + l;
-                    let z = m.depth_m[i];
-                    let n = m.normal[i];
-                    if z <= 0.0 || !is_valid_normal(n) || n[2].abs() < MIN_ABS_NZ {
-                        *st = STATUS_SKIP;
-                        continue;
-                    }
-                    let pc = [pc[0][l], pc[1][l], pc[2][l]];
-                    let meas = Measurement {
-                        p: cur.apply(pc),
-                        n: cur.rotate(n),
-                        radius: radius_k * z / n[2].abs(),
-                        weight: weights[i],
+/// Association of image row `v` (see [`SurfelMap::fuse`]): each pixel's measurement into `mrow`, its
+/// status into `row`, claims on the surfels it matches; returns the number matched. (Not an AVX2 build:
+/// one measured ~10 % slower here, unlike the other hot loops.)
+fn associate_row(x: &AssocRow, v: usize, row: &mut [u8], mrow: &mut [Measurement]) -> usize {
+    let AssocRow { camera, m, pm, claims, weights, cur, rel, cos_max, radius_k, have_pred, .. } = *x;
+    let (w, h) = (camera.width(), camera.height());
+    let mut matched = 0;
+    for (g, (rg, mg)) in row.chunks_mut(LANES).zip(mrow.chunks_mut(LANES)).enumerate() {
+        // The group's back-projection, move into the predicted view and projection lane by lane
+        // (vector code); the tests, with their scattered reads, per pixel.
+        let i0 = v * w + g * LANES;
+        let mut pc = [[0.0f32; LANES]; 3];
+        for (l, (&z, i)) in m.depth_m[i0..i0 + rg.len()].iter().zip(i0..).enumerate() {
+            let r = camera.ray(i);
+            (pc[0][l], pc[1][l], pc[2][l]) = (r[0] * z, r[1] * z, z);
+        }
+        let pp = rel.apply_lanes(&pc);
+        let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
+        let projected = camera.project_lanes(&pp, &mut pu, &mut pv);
+        for (l, (st, out)) in rg.iter_mut().zip(mg.iter_mut()).enumerate() {
+            let i = i0 + l;
+            let z = m.depth_m[i];
+            let n = m.normal[i];
+            if z <= 0.0 || !is_valid_normal(n) || n[2].abs() < MIN_ABS_NZ {
+                *st = STATUS_SKIP;
+                continue;
+            }
+            let pc = [pc[0][l], pc[1][l], pc[2][l]];
+            let meas = Measurement {
+                p: cur.apply(pc),
+                n: cur.rotate(n),
+                radius: radius_k * z / n[2].abs(),
+                weight: weights[i],
+            };
+            *out = meas;
+            if !have_pred {
+                *st = STATUS_NEW;
+                continue;
+            }
+            let tol = x.fuse_min_distance_m.max(3.0 * x.depth_noise_k * z * z);
+            // The measurement in the predicted view's camera frame.
+            let p_pred = [pp[0][l], pp[1][l], pp[2][l]];
+            let n_pred = rel.rotate(n);
+            let mut best: Option<(u32, u32)> = None;
+            if projected[l] {
+                let px = [pu[l], pv[l]];
+                if px[0] >= -0.5 && px[1] >= -0.5 {
+                    let (cu, cv) = ((px[0] + 0.5) as i64, (px[1] + 0.5) as i64);
+                    let check = |pu: i64, pv: i64| -> Option<(u32, u32)> {
+                        if pu < 0 || pv < 0 || pu >= w as i64 || pv >= h as i64 {
+                            return None;
+                        }
+                        let j = pv as usize * w + pu as usize;
+                        let s_idx = pm.index[j];
+                        if s_idx == NO_SURFEL {
+                            return None;
+                        }
+                        let sn = pm.normal[j];
+                        let d = sub(p_pred, pm.vertex[j]);
+                        let dn = dot(d, sn);
+                        if dn.abs() > tol || dot(n_pred, sn) < cos_max {
+                            return None;
+                        }
+                        let lat2 = (dot(d, d) - dn * dn).max(0.0);
+                        let reach = 1.5 * pm.radius[j].max(meas.radius);
+                        if lat2 > reach * reach {
+                            return None;
+                        }
+                        Some(((lat2.sqrt() * 1e5).min(4.0e9) as u32, s_idx))
                     };
-                    *out = meas;
-                    if !have_pred {
-                        *st = STATUS_NEW;
-                        continue;
-                    }
-                    let tol = x.fuse_min_distance_m.max(3.0 * x.depth_noise_k * z * z);
-                    // The measurement in the predicted view's camera frame.
-                    let p_pred = [pp[0][l], pp[1][l], pp[2][l]];
-                    let n_pred = rel.rotate(n);
-                    let mut best: Option<(u32, u32)> = None;
-                    if projected[l] {
-                        let px = [pu[l], pv[l]];
-                        if px[0] >= -0.5 && px[1] >= -0.5 {
-                            let (cu, cv) = ((px[0] + 0.5) as i64, (px[1] + 0.5) as i64);
-                            let check = |pu: i64, pv: i64| -> Option<(u32, u32)> {
-                                if pu < 0 || pv < 0 || pu >= w as i64 || pv >= h as i64 {
-                                    return None;
-                                }
-                                let j = pv as usize * w + pu as usize;
-                                let s_idx = pm.index[j];
-                                if s_idx == NO_SURFEL {
-                                    return None;
-                                }
-                                let sn = pm.normal[j];
-                                let d = sub(p_pred, pm.vertex[j]);
-                                let dn = dot(d, sn);
-                                if dn.abs() > tol || dot(n_pred, sn) < cos_max {
-                                    return None;
-                                }
-                                let lat2 = (dot(d, d) - dn * dn).max(0.0);
-                                let reach = 1.5 * pm.radius[j].max(meas.radius);
-                                if lat2 > reach * reach {
-                                    return None;
-                                }
-                                Some(((lat2.sqrt() * 1e5).min(4.0e9) as u32, s_idx))
-                            };
-                            best = check(cu, cv);
-                            if best.is_none() {
-                                for (du, dv) in
-                                    [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)]
-                                {
-                                    if let Some(c) = check(cu + du, cv + dv) {
-                                        if best.is_none_or(|(k, _)| c.0 < k) {
-                                            best = Some(c);
-                                        }
-                                    }
+                    best = check(cu, cv);
+                    if best.is_none() {
+                        for (du, dv) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)]
+                        {
+                            if let Some(c) = check(cu + du, cv + dv) {
+                                if best.is_none_or(|(k, _)| c.0 < k) {
+                                    best = Some(c);
                                 }
                             }
                         }
-                    }
-                    match best {
-                        Some((key, s_idx)) => {
-                            *st = STATUS_MATCHED;
-                            matched += 1;
-                            let claim = ((key as u64) << 32) | i as u64;
-                            let c = &claims[s_idx as usize];
-                            // A plain load first: most surfels are claimed once, and a failed compare is
-                            // much cheaper than the locked read-modify-write.
-                            if claim < c.load(Ordering::Relaxed) {
-                                c.fetch_min(claim, Ordering::Relaxed);
-                            }
-                        }
-                        None => *st = STATUS_NEW,
                     }
                 }
             }
-            matched
+            match best {
+                Some((key, s_idx)) => {
+                    *st = STATUS_MATCHED;
+                    matched += 1;
+                    let claim = ((key as u64) << 32) | i as u64;
+                    let c = &claims[s_idx as usize];
+                    // A plain load first: most surfels are claimed once, and a failed compare is
+                    // much cheaper than the locked read-modify-write.
+                    if claim < c.load(Ordering::Relaxed) {
+                        c.fetch_min(claim, Ordering::Relaxed);
+                    }
+                }
+                None => *st = STATUS_NEW,
+            }
+        }
     }
+    matched
 }
 
 impl SurfelMap {
