@@ -4,6 +4,7 @@
 use nalgebra::Point2;
 use robots::CameraModel;
 
+use super::math::Rigid32;
 use super::params::PYRAMID_LEVELS;
 
 /// Points per batch of [`FusionCamera::project_lanes`].
@@ -150,6 +151,32 @@ impl FusionCamera {
             ok[l] = valid;
         }
         ok
+    }
+
+    /// Level-0 pixels `i0 .. i0 + n` (`n` ≤ [`LANES`]) back-projected at their depths `depth_m[i]` (metres,
+    /// 0 invalid: the zero point), as coordinate arrays in the camera frame; lanes from `n` on are zero.
+    #[inline(always)]
+    pub fn back_project_lanes(&self, depth_m: &[f32], i0: usize, n: usize) -> [[f32; LANES]; 3] {
+        let mut p = [[0.0f32; LANES]; 3];
+        for (l, (&z, r)) in depth_m[i0..i0 + n].iter().zip(&self.rays[i0..i0 + n]).enumerate() {
+            (p[0][l], p[1][l], p[2][l]) = (r[0] * z, r[1] * z, z);
+        }
+        p
+    }
+
+    /// Points (coordinate arrays) moved by `t` and projected: the moved points, their level-0 pixel
+    /// coordinates u and v, and which lanes projected (see [`FusionCamera::project_lanes`]).
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn move_and_project_lanes(
+        &self,
+        t: &Rigid32,
+        p: &[[f32; LANES]; 3],
+    ) -> ([[f32; LANES]; 3], [f32; LANES], [f32; LANES], [bool; LANES]) {
+        let q = t.apply_lanes(p);
+        let (mut u, mut v) = ([0.0f32; LANES], [0.0f32; LANES]);
+        let ok = self.project_lanes(&q, &mut u, &mut v);
+        (q, u, v, ok)
     }
 
     /// Level-0 pixel coordinates to level-`level` pixel coordinates (level pixel `i` covers level-0 pixels

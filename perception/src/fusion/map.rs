@@ -139,14 +139,8 @@ fn associate_row(x: &AssocRow, v: usize, row: &mut [u8], mrow: &mut [Measurement
         // The group's back-projection, move into the predicted view and projection lane by lane
         // (vector code); the tests, with their scattered reads, per pixel.
         let i0 = v * w + g * LANES;
-        let mut pc = [[0.0f32; LANES]; 3];
-        for (l, (&z, i)) in m.depth_m[i0..i0 + rg.len()].iter().zip(i0..).enumerate() {
-            let r = camera.ray(i);
-            (pc[0][l], pc[1][l], pc[2][l]) = (r[0] * z, r[1] * z, z);
-        }
-        let pp = rel.apply_lanes(&pc);
-        let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
-        let projected = camera.project_lanes(&pp, &mut pu, &mut pv);
+        let pc = camera.back_project_lanes(m.depth_m, i0, rg.len());
+        let (pp, pu, pv, projected) = camera.move_and_project_lanes(&rel, &pc);
         for (l, (st, out)) in rg.iter_mut().zip(mg.iter_mut()).enumerate() {
             let i = i0 + l;
             let z = m.depth_m[i];

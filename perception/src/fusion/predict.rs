@@ -145,9 +145,7 @@ avx2_multiversion! {
             for (l, s) in group.iter().enumerate() {
                 (pw[0][l], pw[1][l], pw[2][l]) = (s.position[0], s.position[1], s.position[2]);
             }
-            let pl = t_cw.apply_lanes(&pw);
-            let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
-            let projected = camera.project_lanes(&pl, &mut pu, &mut pv);
+            let (pl, pu, pv, projected) = camera.move_and_project_lanes(t_cw, &pw);
             for (l, s) in group.iter().enumerate() {
                 let k = g * LANES + l;
                 let p = [pl[0][l], pl[1][l], pl[2][l]];

@@ -44,14 +44,8 @@ avx2_multiversion! {
             for (g, (rg, zg)) in row.chunks_mut(LANES).zip(zrow.chunks_mut(LANES)).enumerate() {
                 // The group's back-projection, move and projection lane by lane (vector code).
                 let i0 = v * w + g * LANES;
-                let mut pd = [[0.0f32; LANES]; 3];
-                for (l, (&z, i)) in depth_m[i0..i0 + rg.len()].iter().zip(i0..).enumerate() {
-                    let r = depth_camera.ray(i);
-                    (pd[0][l], pd[1][l], pd[2][l]) = (r[0] * z, r[1] * z, z);
-                }
-                let pc = t.apply_lanes(&pd);
-                let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
-                let projected = cam.project_lanes(&pc, &mut pu, &mut pv);
+                let pd = depth_camera.back_project_lanes(depth_m, i0, rg.len());
+                let (pc, pu, pv, projected) = cam.move_and_project_lanes(t, &pd);
                 for (l, (out, zo)) in rg.iter_mut().zip(zg.iter_mut()).enumerate() {
                     let z = depth_m[i0 + l];
                     *out = u32::MAX;

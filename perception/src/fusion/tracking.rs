@@ -314,9 +314,7 @@ avx2_multiversion! {
             for (l, lp) in group.iter().enumerate() {
                 (p[0][l], p[1][l], p[2][l]) = (lp.v[0], lp.v[1], lp.v[2]);
             }
-            let p = t.apply_lanes(&p);
-            let (mut pu, mut pv) = ([0.0f32; LANES], [0.0f32; LANES]);
-            let projected = camera.project_lanes(&p, &mut pu, &mut pv);
+            let (p, pu, pv, projected) = camera.move_and_project_lanes(t, &p);
             for (l, lp) in group.iter().enumerate() {
                 if !projected[l] {
                     continue;
