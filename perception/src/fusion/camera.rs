@@ -91,66 +91,59 @@ impl FusionCamera {
         self.rays[i]
     }
 
+    /// Brown-Conrady distortion of normalised coordinates `(x, y)` = (X/Z, Y/Z), with `r²`; identity for an
+    /// undistorted camera. Beyond `r² > 2` the polynomial folds back, which callers reject.
+    #[inline(always)]
+    fn distort(&self, x: f32, y: f32, r2: f32) -> (f32, f32) {
+        if !self.distorted {
+            return (x, y);
+        }
+        let [k1, k2, p1, p2, k3] = self.k;
+        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+        let dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        (x * radial + dx, y * radial + dy)
+    }
+
     /// Projects a camera-frame point (metres) to level-0 pixel coordinates, applying distortion; `None` at or
-    /// behind the camera plane.
+    /// behind the camera plane, and outside the lens model's valid field (r² > 2) of a distorted camera.
     #[inline]
     pub fn project(&self, p: [f32; 3]) -> Option<[f32; 2]> {
         if p[2] <= 1e-6 {
             return None;
         }
         let inv = 1.0 / p[2];
-        let (mut x, mut y) = (p[0] * inv, p[1] * inv);
-        if self.distorted {
-            let [k1, k2, p1, p2, k3] = self.k;
-            let r2 = x * x + y * y;
-            // Beyond the lens model's valid field the polynomial folds back; reject instead of aliasing.
-            if r2 > 2.0 {
-                return None;
-            }
-            let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-            let dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-            let dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-            x = x * radial + dx;
-            y = y * radial + dy;
+        let (x, y) = (p[0] * inv, p[1] * inv);
+        let r2 = x * x + y * y;
+        // Beyond the lens model's valid field the polynomial folds back; reject instead of aliasing.
+        if self.distorted && r2 > 2.0 {
+            return None;
         }
+        let (x, y) = self.distort(x, y, r2);
         Some([self.fx * x + self.cx, self.fy * y + self.cy])
     }
 
     /// [`FusionCamera::project`] of [`LANES`] points at once, given as coordinate arrays (camera frame,
-    /// metres), into level-0 pixel coordinates `u`, `v`: the same arithmetic lane by lane (so the same bits),
-    /// written without branches so that it compiles to vector instructions. `ok[l]` is false where `project`
-    /// gives `None`; `u[l]`, `v[l]` are then unspecified.
+    /// metres): level-0 pixel coordinates `u`, `v` and which lanes projected, the same arithmetic lane by lane
+    /// (so the same bits), written without branches so that it compiles to vector instructions. Where
+    /// `project` gives `None` the lane's flag is false and its coordinates are unspecified.
     #[inline(always)]
     // `!(a <= b)` rather than `a > b`: NaN coordinates pass these tests in `project` too.
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
-    pub fn project_lanes(
-        &self,
-        p: &[[f32; LANES]; 3],
-        u: &mut [f32; LANES],
-        v: &mut [f32; LANES],
-    ) -> [bool; LANES] {
-        let mut ok = [false; LANES];
-        let [k1, k2, p1, p2, k3] = self.k;
+    #[allow(clippy::neg_cmp_op_on_partial_ord, clippy::type_complexity)]
+    pub fn project_lanes(&self, p: &[[f32; LANES]; 3]) -> ([f32; LANES], [f32; LANES], [bool; LANES]) {
+        let (mut u, mut v, mut ok) = ([0.0f32; LANES], [0.0f32; LANES], [false; LANES]);
         for l in 0..LANES {
             let z = p[2][l];
             let in_front = !(z <= 1e-6);
             let inv = 1.0 / if in_front { z } else { 1.0 };
-            let (mut x, mut y) = (p[0][l] * inv, p[1][l] * inv);
-            let mut valid = in_front;
-            if self.distorted {
-                let r2 = x * x + y * y;
-                valid &= !(r2 > 2.0);
-                let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-                let dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-                let dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-                x = x * radial + dx;
-                y = y * radial + dy;
-            }
+            let (x, y) = (p[0][l] * inv, p[1][l] * inv);
+            let r2 = x * x + y * y;
+            let (x, y) = self.distort(x, y, r2);
             u[l] = self.fx * x + self.cx;
             v[l] = self.fy * y + self.cy;
-            ok[l] = valid;
+            ok[l] = in_front & !(self.distorted & (r2 > 2.0));
         }
-        ok
+        (u, v, ok)
     }
 
     /// Level-0 pixels `i0 .. i0 + n` (`n` ≤ [`LANES`]) back-projected at their depths `depth_m[i]` (metres,
@@ -174,8 +167,7 @@ impl FusionCamera {
         p: &[[f32; LANES]; 3],
     ) -> ([[f32; LANES]; 3], [f32; LANES], [f32; LANES], [bool; LANES]) {
         let q = t.apply_lanes(p);
-        let (mut u, mut v) = ([0.0f32; LANES], [0.0f32; LANES]);
-        let ok = self.project_lanes(&q, &mut u, &mut v);
+        let (u, v, ok) = self.project_lanes(&q);
         (q, u, v, ok)
     }
 
@@ -192,6 +184,7 @@ impl FusionCamera {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fusion::math::to_lanes;
     use nalgebra::Point3;
     use robots::Kinect1Rig;
 
@@ -228,12 +221,7 @@ mod tests {
             points.extend([[0.1, 0.1, 0.0], [0.0, 0.0, 1e-7], [f32::NAN, 0.0, 1.0], [0.0, 0.0, f32::NAN]]);
             let mut projected = 0;
             for group in points.chunks(LANES) {
-                let mut p = [[0.0f32; LANES]; 3];
-                for (l, q) in group.iter().enumerate() {
-                    (p[0][l], p[1][l], p[2][l]) = (q[0], q[1], q[2]);
-                }
-                let (mut u, mut v) = ([0.0f32; LANES], [0.0f32; LANES]);
-                let ok = cam.project_lanes(&p, &mut u, &mut v);
+                let (u, v, ok) = cam.project_lanes(&to_lanes(group.iter().copied()));
                 for (l, q) in group.iter().enumerate() {
                     match cam.project(*q) {
                         Some(px) => {

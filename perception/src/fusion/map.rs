@@ -112,118 +112,6 @@ struct Measurement {
     weight: f32,
 }
 
-/// What [`associate_row`] reads besides its row.
-struct AssocRow<'a> {
-    camera: &'a FusionCamera,
-    m: &'a Measurements<'a>,
-    pm: &'a PredictedSurfels<'a>,
-    claims: &'a [AtomicU64],
-    weights: &'a [f32],
-    cur: Rigid32,
-    rel: Rigid32,
-    cos_max: f32,
-    radius_k: f32,
-    have_pred: bool,
-    fuse_min_distance_m: f32,
-    depth_noise_k: f32,
-}
-
-/// Association of image row `v` (see [`SurfelMap::fuse`]): each pixel's measurement into `mrow`, its
-/// status into `row`, claims on the surfels it matches; returns the number matched. (Not an AVX2 build:
-/// one measured ~10 % slower here, unlike the other hot loops.)
-fn associate_row(x: &AssocRow, v: usize, row: &mut [u8], mrow: &mut [Measurement]) -> usize {
-    let AssocRow { camera, m, pm, claims, weights, cur, rel, cos_max, radius_k, have_pred, .. } = *x;
-    let (w, h) = (camera.width(), camera.height());
-    let mut matched = 0;
-    for (g, (rg, mg)) in row.chunks_mut(LANES).zip(mrow.chunks_mut(LANES)).enumerate() {
-        // The group's back-projection, move into the predicted view and projection lane by lane
-        // (vector code); the tests, with their scattered reads, per pixel.
-        let i0 = v * w + g * LANES;
-        let pc = camera.back_project_lanes(m.depth_m, i0, rg.len());
-        let (pp, pu, pv, projected) = camera.move_and_project_lanes(&rel, &pc);
-        for (l, (st, out)) in rg.iter_mut().zip(mg.iter_mut()).enumerate() {
-            let i = i0 + l;
-            let z = m.depth_m[i];
-            let n = m.normal[i];
-            if z <= 0.0 || !is_valid_normal(n) || n[2].abs() < MIN_ABS_NZ {
-                *st = STATUS_SKIP;
-                continue;
-            }
-            let pc = [pc[0][l], pc[1][l], pc[2][l]];
-            let meas = Measurement {
-                p: cur.apply(pc),
-                n: cur.rotate(n),
-                radius: radius_k * z / n[2].abs(),
-                weight: weights[i],
-            };
-            *out = meas;
-            if !have_pred {
-                *st = STATUS_NEW;
-                continue;
-            }
-            let tol = x.fuse_min_distance_m.max(3.0 * x.depth_noise_k * z * z);
-            // The measurement in the predicted view's camera frame.
-            let p_pred = [pp[0][l], pp[1][l], pp[2][l]];
-            let n_pred = rel.rotate(n);
-            let mut best: Option<(u32, u32)> = None;
-            if projected[l] {
-                let px = [pu[l], pv[l]];
-                if px[0] >= -0.5 && px[1] >= -0.5 {
-                    let (cu, cv) = ((px[0] + 0.5) as i64, (px[1] + 0.5) as i64);
-                    let check = |pu: i64, pv: i64| -> Option<(u32, u32)> {
-                        if pu < 0 || pv < 0 || pu >= w as i64 || pv >= h as i64 {
-                            return None;
-                        }
-                        let j = pv as usize * w + pu as usize;
-                        let s_idx = pm.index[j];
-                        if s_idx == NO_SURFEL {
-                            return None;
-                        }
-                        let sn = pm.normal[j];
-                        let d = sub(p_pred, pm.vertex[j]);
-                        let dn = dot(d, sn);
-                        if dn.abs() > tol || dot(n_pred, sn) < cos_max {
-                            return None;
-                        }
-                        let lat2 = (dot(d, d) - dn * dn).max(0.0);
-                        let reach = 1.5 * pm.radius[j].max(meas.radius);
-                        if lat2 > reach * reach {
-                            return None;
-                        }
-                        Some(((lat2.sqrt() * 1e5).min(4.0e9) as u32, s_idx))
-                    };
-                    best = check(cu, cv);
-                    if best.is_none() {
-                        for (du, dv) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)]
-                        {
-                            if let Some(c) = check(cu + du, cv + dv) {
-                                if best.is_none_or(|(k, _)| c.0 < k) {
-                                    best = Some(c);
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            match best {
-                Some((key, s_idx)) => {
-                    *st = STATUS_MATCHED;
-                    matched += 1;
-                    let claim = ((key as u64) << 32) | i as u64;
-                    let c = &claims[s_idx as usize];
-                    // A plain load first: most surfels are claimed once, and a failed compare is
-                    // much cheaper than the locked read-modify-write.
-                    if claim < c.load(Ordering::Relaxed) {
-                        c.fetch_min(claim, Ordering::Relaxed);
-                    }
-                }
-                None => *st = STATUS_NEW,
-            }
-        }
-    }
-    matched
-}
-
 impl SurfelMap {
     /// An empty map.
     pub fn new() -> Self {
@@ -302,7 +190,7 @@ impl SurfelMap {
         params: &FusionParams,
         status: &mut [u8],
     ) -> FuseStats {
-        let w = camera.width();
+        let (w, h) = (camera.width(), camera.height());
         self.prepare_weights(camera, params.weight_sigma);
         let cur = Rigid32::from_isometry(t_world_cur);
         let rel = Rigid32::from_isometry(&(t_world_pred.inverse() * t_world_cur));
@@ -317,25 +205,101 @@ impl SurfelMap {
         }
         let claims = &self.claims[..self.surfels.len()];
         let weights = &self.weights;
-        let ctx = AssocRow {
-            camera,
-            m,
-            pm,
-            claims,
-            weights,
-            cur,
-            rel,
-            cos_max,
-            radius_k,
-            have_pred,
-            fuse_min_distance_m: params.fuse_min_distance_m,
-            depth_noise_k: params.depth_noise_k,
-        };
         let matched: usize = status
             .par_chunks_mut(w)
             .zip(self.meas.par_chunks_mut(w))
             .enumerate()
-            .map(|(v, (row, mrow))| associate_row(&ctx, v, row, mrow))
+            .map(|(v, (row, mrow))| {
+                let mut matched = 0;
+                for (g, (rg, mg)) in row.chunks_mut(LANES).zip(mrow.chunks_mut(LANES)).enumerate() {
+                    // The group's back-projection, move into the predicted view and projection lane by lane
+                    // (vector code); the tests, with their scattered reads, per pixel.
+                    let i0 = v * w + g * LANES;
+                    let pc = camera.back_project_lanes(m.depth_m, i0, rg.len());
+                    let (pp, pu, pv, projected) = camera.move_and_project_lanes(&rel, &pc);
+                    for (l, (st, out)) in rg.iter_mut().zip(mg.iter_mut()).enumerate() {
+                        let i = i0 + l;
+                        let z = m.depth_m[i];
+                        let n = m.normal[i];
+                        if z <= 0.0 || !is_valid_normal(n) || n[2].abs() < MIN_ABS_NZ {
+                            *st = STATUS_SKIP;
+                            continue;
+                        }
+                        let pc = [pc[0][l], pc[1][l], pc[2][l]];
+                        let meas = Measurement {
+                            p: cur.apply(pc),
+                            n: cur.rotate(n),
+                            radius: radius_k * z / n[2].abs(),
+                            weight: weights[i],
+                        };
+                        *out = meas;
+                        if !have_pred {
+                            *st = STATUS_NEW;
+                            continue;
+                        }
+                        let tol = params.fuse_min_distance_m.max(3.0 * params.depth_noise_k * z * z);
+                        // The measurement in the predicted view's camera frame.
+                        let p_pred = [pp[0][l], pp[1][l], pp[2][l]];
+                        let n_pred = rel.rotate(n);
+                        let mut best: Option<(u32, u32)> = None;
+                        if projected[l] {
+                            let px = [pu[l], pv[l]];
+                            if px[0] >= -0.5 && px[1] >= -0.5 {
+                                let (cu, cv) = ((px[0] + 0.5) as i64, (px[1] + 0.5) as i64);
+                                let check = |pu: i64, pv: i64| -> Option<(u32, u32)> {
+                                    if pu < 0 || pv < 0 || pu >= w as i64 || pv >= h as i64 {
+                                        return None;
+                                    }
+                                    let j = pv as usize * w + pu as usize;
+                                    let s_idx = pm.index[j];
+                                    if s_idx == NO_SURFEL {
+                                        return None;
+                                    }
+                                    let sn = pm.normal[j];
+                                    let d = sub(p_pred, pm.vertex[j]);
+                                    let dn = dot(d, sn);
+                                    if dn.abs() > tol || dot(n_pred, sn) < cos_max {
+                                        return None;
+                                    }
+                                    let lat2 = (dot(d, d) - dn * dn).max(0.0);
+                                    let reach = 1.5 * pm.radius[j].max(meas.radius);
+                                    if lat2 > reach * reach {
+                                        return None;
+                                    }
+                                    Some(((lat2.sqrt() * 1e5).min(4.0e9) as u32, s_idx))
+                                };
+                                best = check(cu, cv);
+                                if best.is_none() {
+                                    for (du, dv) in
+                                        [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)]
+                                    {
+                                        if let Some(c) = check(cu + du, cv + dv) {
+                                            if best.is_none_or(|(k, _)| c.0 < k) {
+                                                best = Some(c);
+                                            }
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                        match best {
+                            Some((key, s_idx)) => {
+                                *st = STATUS_MATCHED;
+                                matched += 1;
+                                let claim = ((key as u64) << 32) | i as u64;
+                                let c = &claims[s_idx as usize];
+                                // A plain load first: most surfels are claimed once, and a failed compare is
+                                // much cheaper than the locked read-modify-write.
+                                if claim < c.load(Ordering::Relaxed) {
+                                    c.fetch_min(claim, Ordering::Relaxed);
+                                }
+                            }
+                            None => *st = STATUS_NEW,
+                        }
+                    }
+                }
+                matched
+            })
             .sum();
 
         let t_update = std::time::Instant::now();

@@ -63,6 +63,16 @@ impl Rigid32 {
     }
 }
 
+/// Up to `N` points as coordinate arrays (`[xs, ys, zs]`), the lanes past the last point zero.
+#[inline(always)]
+pub fn to_lanes<const N: usize>(points: impl Iterator<Item = [f32; 3]>) -> [[f32; N]; 3] {
+    let mut o = [[0.0f32; N]; 3];
+    for (l, q) in points.take(N).enumerate() {
+        (o[0][l], o[1][l], o[2][l]) = (q[0], q[1], q[2]);
+    }
+    o
+}
+
 /// Dot product.
 #[inline]
 pub fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
@@ -101,11 +111,7 @@ mod tests {
         let pts: Vec<[f32; 3]> = (0..8)
             .map(|k| [k as f32 * 0.37 - 1.0, 1.5 - k as f32 * 0.11, 0.01 + k as f32 * k as f32])
             .collect();
-        let mut p = [[0.0f32; 8]; 3];
-        for (l, q) in pts.iter().enumerate() {
-            (p[0][l], p[1][l], p[2][l]) = (q[0], q[1], q[2]);
-        }
-        let o = t.apply_lanes(&p);
+        let o = t.apply_lanes(&to_lanes::<8>(pts.iter().copied()));
         for (l, q) in pts.iter().enumerate() {
             let s = t.apply(*q);
             assert_eq!(

@@ -5,7 +5,7 @@ use nalgebra::Isometry3;
 use rayon::prelude::*;
 
 use super::camera::{FusionCamera, LANES};
-use super::math::{dot, Rigid32};
+use super::math::{dot, to_lanes, Rigid32};
 use super::pyramid::MapPyramid;
 use super::simd::avx2_multiversion;
 use super::surfel::{Surfel, MAX_LABELS};
@@ -141,10 +141,7 @@ avx2_multiversion! {
         let hi = (lo + chunk_len).min(surfels.len());
         for (g, group) in surfels[lo..hi].chunks(LANES).enumerate() {
             // The group's transform and projection lane by lane (vector code), the rest per surfel.
-            let mut pw = [[0.0f32; LANES]; 3];
-            for (l, s) in group.iter().enumerate() {
-                (pw[0][l], pw[1][l], pw[2][l]) = (s.position[0], s.position[1], s.position[2]);
-            }
+            let pw = to_lanes(group.iter().map(|s| s.position));
             let (pl, pu, pv, projected) = camera.move_and_project_lanes(t_cw, &pw);
             for (l, s) in group.iter().enumerate() {
                 let k = g * LANES + l;

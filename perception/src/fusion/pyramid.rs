@@ -199,7 +199,6 @@ fn normals_row(
     height: usize,
     row: &mut [[f32; 3]],
 ) {
-    let max2 = NORMAL_MAX2;
     for (u, n) in row.iter_mut().enumerate() {
         *n = [0.0; 3];
         if u == 0 || v == 0 || u + 1 >= width || v + 1 >= height {
@@ -216,7 +215,7 @@ fn normals_row(
         }
         let dx = sub(r, l);
         let dy = sub(b, t);
-        if norm2(dx) > max2 || norm2(dy) > max2 {
+        if norm2(dx) > NORMAL_MAX2 || norm2(dy) > NORMAL_MAX2 {
             continue;
         }
         let c = [dx[1] * dy[2] - dx[2] * dy[1], dx[2] * dy[0] - dx[0] * dy[2], dx[0] * dy[1] - dx[1] * dy[0]];
@@ -336,27 +335,27 @@ avx2_multiversion! {
     /// neighbours into `sa`, their weights into `sw` (outside the image: no weight).
     fn smooth_row_pass(row: &[f32], sa: &mut [f32], sw: &mut [f32]) {
         let w = row.len();
-            // (2·centre + left) + right, the order of the per-pixel sums; the ends lack one neighbour.
-            let edge = |u: usize, n: Option<usize>| {
-                let (x, k) = masked(row[u]);
-                let (nx, nk) = n.map_or((0.0, 0.0), |n| masked(row[n]));
-                (2.0 * x + nx, 2.0 * k + nk)
-            };
-            if w == 1 {
-                let (x, k) = masked(row[0]);
-                (sa[0], sw[0]) = (2.0 * x, 2.0 * k);
-                return;
-            }
-            (sa[0], sw[0]) = edge(0, Some(1));
-            (sa[w - 1], sw[w - 1]) = edge(w - 1, Some(w - 2));
-            let n = w - 2;
-            let (l, c, r) = (&row[..n], &row[1..w - 1], &row[2..]);
-            let (oa, ow) = (&mut sa[1..w - 1], &mut sw[1..w - 1]);
-            for u in 0..n {
-                let ((xl, kl), (xc, kc), (xr, kr)) = (masked(l[u]), masked(c[u]), masked(r[u]));
-                oa[u] = 2.0 * xc + xl + xr;
-                ow[u] = 2.0 * kc + kl + kr;
-            }
+        // (2·centre + left) + right, the order of the per-pixel sums; the ends lack one neighbour.
+        let edge = |u: usize, n: Option<usize>| {
+            let (x, k) = masked(row[u]);
+            let (nx, nk) = n.map_or((0.0, 0.0), |n| masked(row[n]));
+            (2.0 * x + nx, 2.0 * k + nk)
+        };
+        if w == 1 {
+            let (x, k) = masked(row[0]);
+            (sa[0], sw[0]) = (2.0 * x, 2.0 * k);
+            return;
+        }
+        (sa[0], sw[0]) = edge(0, Some(1));
+        (sa[w - 1], sw[w - 1]) = edge(w - 1, Some(w - 2));
+        let n = w - 2;
+        let (l, c, r) = (&row[..n], &row[1..w - 1], &row[2..]);
+        let (oa, ow) = (&mut sa[1..w - 1], &mut sw[1..w - 1]);
+        for u in 0..n {
+            let ((xl, kl), (xc, kc), (xr, kr)) = (masked(l[u]), masked(c[u]), masked(r[u]));
+            oa[u] = 2.0 * xc + xl + xr;
+            ow[u] = 2.0 * kc + kl + kr;
+        }
     }
 }
 
@@ -416,22 +415,21 @@ avx2_multiversion! {
     /// Row `v` of [`compute_gradients`] (`src`: the level's intensities, `h` rows of `row.len()`).
     fn gradient_row(src: &[f32], v: usize, h: usize, row: &mut [[f32; 2]]) {
         let w = row.len();
-            if v == 0 || v + 1 >= h || w < 3 {
-                row.fill([f32::NAN; 2]);
-                return;
-            }
-            (row[0], row[w - 1]) = ([f32::NAN; 2], [f32::NAN; 2]);
-            let (t, c, b) =
-                (&src[(v - 1) * w..v * w], &src[v * w..(v + 1) * w], &src[(v + 1) * w..(v + 2) * w]);
-            let n = w - 2;
-            // Pixel u + 1 of the row: left c[u], right c[u + 2], up t[u + 1], down b[u + 1].
-            let (l, r, up, down, out) = (&c[..n], &c[2..], &t[1..w - 1], &b[1..w - 1], &mut row[1..w - 1]);
-            for u in 0..n {
-                // Non-short-circuit tests and a select: branch-free, so the loop vectorises.
-                let ok = l[u].is_finite() & r[u].is_finite() & up[u].is_finite() & down[u].is_finite();
-                let g = [0.5 * (r[u] - l[u]), 0.5 * (down[u] - up[u])];
-                out[u] = if ok { g } else { [f32::NAN; 2] };
-            }
+        if v == 0 || v + 1 >= h || w < 3 {
+            row.fill([f32::NAN; 2]);
+            return;
+        }
+        (row[0], row[w - 1]) = ([f32::NAN; 2], [f32::NAN; 2]);
+        let (t, c, b) = (&src[(v - 1) * w..v * w], &src[v * w..(v + 1) * w], &src[(v + 1) * w..(v + 2) * w]);
+        let n = w - 2;
+        // Pixel u + 1 of the row: left c[u], right c[u + 2], up t[u + 1], down b[u + 1].
+        let (l, r, up, down, out) = (&c[..n], &c[2..], &t[1..w - 1], &b[1..w - 1], &mut row[1..w - 1]);
+        for u in 0..n {
+            // Non-short-circuit tests and a select: branch-free, so the loop vectorises.
+            let ok = l[u].is_finite() & r[u].is_finite() & up[u].is_finite() & down[u].is_finite();
+            let g = [0.5 * (r[u] - l[u]), 0.5 * (down[u] - up[u])];
+            out[u] = if ok { g } else { [f32::NAN; 2] };
+        }
     }
 }
 

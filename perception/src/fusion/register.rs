@@ -41,30 +41,30 @@ avx2_multiversion! {
         zrow: &mut [f32],
     ) {
         let (w, cw, ch) = (depth_camera.width(), cam.width(), cam.height());
-            for (g, (rg, zg)) in row.chunks_mut(LANES).zip(zrow.chunks_mut(LANES)).enumerate() {
-                // The group's back-projection, move and projection lane by lane (vector code).
-                let i0 = v * w + g * LANES;
-                let pd = depth_camera.back_project_lanes(depth_m, i0, rg.len());
-                let (pc, pu, pv, projected) = cam.move_and_project_lanes(t, &pd);
-                for (l, (out, zo)) in rg.iter_mut().zip(zg.iter_mut()).enumerate() {
-                    let z = depth_m[i0 + l];
-                    *out = u32::MAX;
-                    if z <= 0.0 || !projected[l] {
-                        continue;
-                    }
-                    let p = [pc[0][l], pc[1][l], pc[2][l]];
-                    let px = [pu[l], pv[l]];
-                    let Some(j) = crate::fusion::tracking::nearest_pixel(px, cw, ch) else { continue };
-                    // Positive f32 order as their bit patterns; a plain load first skips the locked update
-                    // when a nearer point is already there.
-                    let zb = p[2].to_bits();
-                    if zb < zbuf[j].load(Ordering::Relaxed) {
-                        zbuf[j].fetch_min(zb, Ordering::Relaxed);
-                    }
-                    *out = j as u32;
-                    *zo = p[2];
+        for (g, (rg, zg)) in row.chunks_mut(LANES).zip(zrow.chunks_mut(LANES)).enumerate() {
+            // The group's back-projection, move and projection lane by lane (vector code).
+            let i0 = v * w + g * LANES;
+            let pd = depth_camera.back_project_lanes(depth_m, i0, rg.len());
+            let (pc, pu, pv, projected) = cam.move_and_project_lanes(t, &pd);
+            for (l, (out, zo)) in rg.iter_mut().zip(zg.iter_mut()).enumerate() {
+                let z = depth_m[i0 + l];
+                *out = u32::MAX;
+                if z <= 0.0 || !projected[l] {
+                    continue;
                 }
+                let p = [pc[0][l], pc[1][l], pc[2][l]];
+                let px = [pu[l], pv[l]];
+                let Some(j) = crate::fusion::tracking::nearest_pixel(px, cw, ch) else { continue };
+                // Positive f32 order as their bit patterns; a plain load first skips the locked update
+                // when a nearer point is already there.
+                let zb = p[2].to_bits();
+                if zb < zbuf[j].load(Ordering::Relaxed) {
+                    zbuf[j].fetch_min(zb, Ordering::Relaxed);
+                }
+                *out = j as u32;
+                *zo = p[2];
             }
+        }
     }
 }
 

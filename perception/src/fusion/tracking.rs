@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::camera::{FusionCamera, LANES};
-use super::math::{cross, dot, is_valid_normal, sub, Rigid32};
+use super::math::{cross, dot, is_valid_normal, sub, to_lanes, Rigid32};
 use super::params::{FusionParams, TrackingMode, PYRAMID_LEVELS};
 use super::pyramid::{LevelMaps, MapPyramid};
 use super::simd::avx2_multiversion;
@@ -310,10 +310,7 @@ avx2_multiversion! {
         for group in chunk.chunks(LANES) {
             // Transform and projection of the group lane by lane (vector code); the association, with
             // its scattered reads, per point.
-            let mut p = [[0.0f32; LANES]; 3];
-            for (l, lp) in group.iter().enumerate() {
-                (p[0][l], p[1][l], p[2][l]) = (lp.v[0], lp.v[1], lp.v[2]);
-            }
+            let p = to_lanes(group.iter().map(|lp| lp.v));
             let (p, pu, pv, projected) = camera.move_and_project_lanes(t, &p);
             for (l, lp) in group.iter().enumerate() {
                 if !projected[l] {
